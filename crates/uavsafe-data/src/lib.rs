@@ -1,0 +1,1 @@
+//! uavsafe-data: see Cargo.toml description. Modules are added as the crate grows.

@@ -1,0 +1,1 @@
+//! uavsafe-eval: see Cargo.toml description. Modules are added as the crate grows.
