@@ -1,1 +1,18 @@
-//! uavsafe-eval: see Cargo.toml description. Modules are added as the crate grows.
+//! uavsafe-eval: detection metrics (PR curve at IoU 0.5, peak F1, AP), aggregation over seeds and
+//! folds, PR plots and sample-frame images, and the experiment report (results.json, report.md).
+
+pub mod aggregate;
+pub mod bench;
+pub mod error;
+pub mod folds;
+pub mod metrics;
+pub mod plot;
+pub mod pr;
+pub mod report;
+
+pub use aggregate::{MeanStd, relative_gain_pct};
+pub use error::EvalError;
+pub use folds::{FoldData, FoldEvaluation, Summary, evaluate_folds};
+pub use metrics::{BBox, IOU_THRESHOLD, Prediction, Truth, iou};
+pub use pr::{PeakF1, PrCurve, PrPoint};
+pub use report::{Results, RunResult, write_report};

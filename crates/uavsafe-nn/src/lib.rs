@@ -1,1 +1,39 @@
-//! uavsafe-nn: see Cargo.toml description. Modules are added as the crate grows.
+//! uavsafe-nn: the cross-fusion SqueezeNet detector of the paper (Fig. 4) in burn, its loss
+//! (berHu + cross-entropy), modality dropout (BlackIn, SAUL) and the two-phase training loop.
+//!
+//! Model code has no backend type parameter: burn 0.22 tensors take their backend from their
+//! `Device` (see [`backend`]).
+
+pub mod backend;
+pub mod bench;
+pub mod berhu;
+pub mod checkpoint;
+pub mod config;
+pub mod dropout;
+pub mod error;
+pub mod fire;
+pub mod heads;
+pub mod highway;
+mod init;
+pub mod model;
+pub mod predict;
+pub mod sample;
+pub mod squeezenet;
+pub mod synthetic;
+pub mod train;
+
+pub use backend::{BackendConfig, BackendKind};
+pub use bench::{BenchResult, bench_train};
+pub use checkpoint::{EpochLoss, TrainState, load_model, load_model_with_state};
+pub use config::{Phase, TrainConfig};
+pub use dropout::{Curriculum, DropoutSchedule, Stage};
+pub use error::{NnError, Result};
+pub use model::{Model, ModelConfig, ModelOutput, Variant};
+pub use predict::{Prediction, predict};
+pub use sample::{SampleSource, TrainSample, VecSource};
+pub use squeezenet::SqueezeNetVersion;
+pub use synthetic::SyntheticSource;
+pub use train::{Progress, TrainReport, resume, train};
+
+/// The burn version this crate is built against, re-exported for users that need `Device`/`Tensor`.
+pub use burn;

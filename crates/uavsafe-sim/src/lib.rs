@@ -1,1 +1,37 @@
-//! uavsafe-sim: see Cargo.toml description. Modules are added as the crate grows.
+//! uavsafe-sim: a simulated KUL-UAVSAFE dataset (paper §III): indoor industrial scenes, a walking
+//! person, a hovering or flying drone and models of its sensors (DAVIS346 APS + DVS, AWR1443 radar,
+//! TF-Mini altimeter, IMU), written as recording folders (DESIGN.md §5).
+//!
+//! Entry point: [`simulate_dataset`] with [`SimOptions`]. The pieces, in data-flow order:
+//! [`scene`]/[`world`]/[`texture`] (static hall), [`person`] (walker), [`drone`] (flight),
+//! [`render`] (ray caster), [`lens`] + [`aps`] (RGB frames), [`dvs`] (events), [`radar_scene`]
+//! (scatterers for `uavsafe_radar`), [`altimeter`], [`imu`], [`labels`], [`acquisition`] (one
+//! recording), [`calibration`] (corner-reflector recording), [`table`] (Table II), [`dataset`].
+
+pub mod acquisition;
+pub mod altimeter;
+pub mod aps;
+pub mod bench;
+pub mod calibration;
+pub mod condition;
+pub mod dataset;
+pub mod drone;
+pub mod dvs;
+pub mod error;
+pub mod geom;
+pub mod imu;
+pub mod labels;
+pub mod lens;
+pub mod person;
+pub mod radar_scene;
+pub mod render;
+pub mod scene;
+pub mod sink;
+pub mod table;
+pub mod texture;
+pub mod world;
+
+pub use acquisition::{AcquisitionSpec, AcquisitionStats, SimConfig};
+pub use condition::{Condition, TimeSpan};
+pub use dataset::{DatasetSummary, SimOptions, SimProgress, simulate_dataset};
+pub use error::SimError;

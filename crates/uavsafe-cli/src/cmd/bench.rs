@@ -1,0 +1,68 @@
+//! `uavsafe bench`: throughput benchmarks that print JSON (training samples/s).
+
+use uavsafe_nn::{ModelConfig, TrainConfig};
+
+/// Arguments of `uavsafe bench`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// What to measure.
+    #[command(subcommand)]
+    pub what: What,
+}
+
+/// Benchmarks.
+#[derive(clap::Subcommand)]
+pub enum What {
+    /// Training throughput of the cross-fusion network on synthetic tensors.
+    Train {
+        /// Samples per step.
+        #[arg(long, default_value_t = 16)]
+        batch: usize,
+        /// Input height.
+        #[arg(long, default_value_t = 260)]
+        height: usize,
+        /// Input width.
+        #[arg(long, default_value_t = 346)]
+        width: usize,
+        /// Timed steps (after one warm-up step).
+        #[arg(long, default_value_t = 5)]
+        steps: usize,
+        /// Compute backend.
+        #[arg(long, default_value = "flex")]
+        backend: crate::cmd::train::Backend,
+        /// Print one JSON object (`backend`, `batch`, `height`, `width`, `samples_per_s`).
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    match args.what {
+        What::Train {
+            batch,
+            height,
+            width,
+            steps,
+            backend,
+            json,
+        } => {
+            let mut config = TrainConfig::paper(ModelConfig {
+                height,
+                width,
+                ..ModelConfig::paper()
+            });
+            config.backend = backend.config();
+            let r = uavsafe_nn::bench_train(&config, batch, steps)?;
+            if json {
+                println!("{}", serde_json::to_string(&r)?);
+            } else {
+                println!(
+                    "{}: {:.2} samples/s (batch {}, 6×{}×{}, {} steps)",
+                    r.backend, r.samples_per_s, r.batch, r.height, r.width, r.steps
+                );
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,112 @@
+//! `uavsafe train`: train one model from a config file on recordings of a dataset.
+
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use uavsafe_data::DatasetManifest;
+use uavsafe_data::frame_dataset::{CacheConfig, CacheDtype, FrameDataset};
+use uavsafe_data::tensor::TensorSpec;
+use uavsafe_experiment::DatasetSource;
+use uavsafe_nn::{BackendConfig, BackendKind, TrainConfig};
+
+use crate::progress::TrainBar;
+
+/// Compute backend on the command line.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum Backend {
+    /// burn's pure-Rust CPU backend.
+    Flex,
+    /// burn's wgpu backend on Vulkan (build with `--features wgpu`).
+    Wgpu,
+    /// burn's CUDA backend (build with `--features cuda`).
+    Cuda,
+}
+
+impl Backend {
+    /// The training crate's backend config.
+    pub fn config(self) -> BackendConfig {
+        let kind = match self {
+            Backend::Flex => BackendKind::Flex,
+            Backend::Wgpu => BackendKind::Wgpu,
+            Backend::Cuda => BackendKind::Cuda,
+        };
+        BackendConfig {
+            kind,
+            ..BackendConfig::default()
+        }
+    }
+}
+
+/// Arguments of `uavsafe train`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Training config (TOML; see crates/uavsafe-nn/examples/train.toml).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Dataset folder (with dataset.toml).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Run folder (checkpoints, losses.csv, final model).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Recordings to train on (comma separated); default: all of the dataset.
+    #[arg(long, value_delimiter = ',')]
+    pub recordings: Option<Vec<String>>,
+    /// Continue the run in --out from its latest checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let config = TrainConfig::load(&args.config)?;
+    let manifest = DatasetManifest::load(&args.data)?;
+    let names: Vec<String> = match args.recordings {
+        Some(r) => r,
+        None => manifest.recordings.iter().map(|e| e.name.clone()).collect(),
+    };
+    anyhow::ensure!(!names.is_empty(), "{}: no recordings to train on", args.data.display());
+    let h = config.model.height;
+    let downscale = (1..=8u32)
+        .find(|&s| 260 / s as usize == h && 346 / s as usize == config.model.width)
+        .with_context(|| {
+            format!(
+                "{}: model input {}×{} is not 260×346 divided by an integer (1..8)",
+                args.config.display(),
+                h,
+                config.model.width
+            )
+        })?;
+    let mut quiet = |_: uavsafe_experiment::Event<'_>| ControlFlow::Continue(());
+    let calibration = uavsafe_experiment::runner::ensure_calibration(&args.data, &args.out, &mut quiet)?;
+    if calibration.is_none() {
+        eprintln!("warning: no calibration.toml or calibration/ recording in the dataset: the radar channel is zero");
+    }
+    let paths: Vec<PathBuf> = names.iter().map(|n| args.data.join(n)).collect();
+    let cache = CacheConfig {
+        dir: args.out.join("cache"),
+        dtype: CacheDtype::U8,
+    };
+    let ds = FrameDataset::new(&paths, TensorSpec { downscale }, calibration.as_ref(), Some(&cache))?;
+    for w in ds.warnings() {
+        eprintln!("warning: {w}");
+    }
+    eprintln!("training on {} frames of {} recordings", ds.len(), names.len());
+    let source = DatasetSource::new(&ds);
+    let mut bar = TrainBar::new("");
+    let mut progress = |p: &uavsafe_nn::Progress| {
+        bar.update(p);
+        ControlFlow::Continue(())
+    };
+    let report = if args.resume {
+        uavsafe_nn::resume(&args.out, &source, None, &mut progress)?
+    } else {
+        uavsafe_nn::train(&config, &source, None, &args.out, &crate::revision(), &mut progress)?
+    };
+    match report.model_dir {
+        Some(m) => eprintln!("final model in {}", m.display()),
+        None => eprintln!("stopped; resume with --resume"),
+    }
+    Ok(())
+}

@@ -1,0 +1,293 @@
+//! `calibration.toml` and the extrinsic radar→image calibration (paper §IV-A): correspondences
+//! between radar detections (r, θ) at altitude h and image points give the homography M of eq. 9
+//! by normalised DLT ([`crate::homography`]).
+//!
+//! Sources: a user CSV `range_m,azimuth_rad,height_m,u_px,v_px`, or a calibration recording
+//! (the simulator writes one) with `reflector.csv` `t_us,x_m,y_m,u_px,v_px`: the true floor
+//! position of a corner reflector in the body frame (x right, y forward) and its image position;
+//! each row is matched to the detection of the radar frame nearest in time whose range is nearest
+//! the expected slant range (within [`REFLECTOR_GATE_M`]).
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use uavsafe_sensors::camera::{Intrinsics, Mount};
+
+use crate::error::DataError;
+use crate::homography::{self, Homography};
+use crate::projection::RadarProjector;
+use crate::recording::Recording;
+use crate::tables::CsvRows;
+
+/// File name of the calibration in a dataset folder.
+pub const CALIBRATION_FILE: &str = "calibration.toml";
+/// File name of the reflector ground truth in a calibration recording.
+pub const REFLECTOR_FILE: &str = "reflector.csv";
+/// Fewest correspondences accepted (paper: "more than eight").
+pub const MIN_CORRESPONDENCES: usize = 8;
+/// Largest |measured − expected range| for a reflector match, metres (3 range bins).
+pub const REFLECTOR_GATE_M: f64 = 0.54;
+
+fn default_true() -> bool {
+    true
+}
+
+/// Contents of `calibration.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Camera intrinsics (fx is the f of eq. 9).
+    pub intrinsics: Intrinsics,
+    /// M: homogeneous intermediate point → image pixel, row-major.
+    pub homography: Homography,
+    /// Median reprojection error of the correspondences, pixels.
+    pub reprojection_px_median: f64,
+    /// Largest reprojection error, pixels.
+    pub reprojection_px_max: f64,
+    /// Ground depth from slant range (see [`crate::projection`]).
+    #[serde(default = "default_true")]
+    pub slant_correction: bool,
+    /// Radar height above the camera used for the slant correction, metres.
+    #[serde(default)]
+    pub radar_dz_m: f64,
+    /// Number of correspondences fitted.
+    #[serde(default)]
+    pub correspondences: usize,
+}
+
+/// One radar/image correspondence.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Correspondence {
+    /// Slant range, metres.
+    pub range_m: f64,
+    /// Azimuth, radians, positive to the right.
+    pub azimuth_rad: f64,
+    /// Camera (altimeter) height above the floor, metres.
+    pub height_m: f64,
+    /// Image column of the floor point, pixels.
+    pub u_px: f64,
+    /// Image row of the floor point, pixels.
+    pub v_px: f64,
+}
+
+impl Calibration {
+    /// Reads a `calibration.toml`.
+    pub fn load(path: &Path) -> Result<Self, DataError> {
+        let text = std::fs::read_to_string(path).map_err(|e| DataError::io(path, e))?;
+        let c: Calibration = toml::from_str(&text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].lines().count().max(1) as u64)
+                .unwrap_or(0);
+            DataError::parse(path, line, e.message().to_string())
+        })?;
+        if c.homography.iter().any(|v| !v.is_finite()) {
+            return Err(DataError::parse(
+                path,
+                0,
+                "homography: expected 9 finite numbers",
+            ));
+        }
+        Ok(c)
+    }
+
+    /// Writes a `calibration.toml`.
+    pub fn save(&self, path: &Path) -> Result<(), DataError> {
+        let text = toml::to_string_pretty(self).expect("calibration serialises");
+        std::fs::write(path, text).map_err(|e| DataError::io(path, e))
+    }
+
+    /// The projector for recordings with radar range `d_max_m`.
+    pub fn projector(&self, d_max_m: f64) -> RadarProjector {
+        RadarProjector {
+            homography: self.homography,
+            focal_px: self.intrinsics.fx,
+            radar_dz_m: self.radar_dz_m,
+            d_max_m,
+            slant_correction: self.slant_correction,
+        }
+    }
+}
+
+/// Fits M to `corr` and measures the reprojection error. `context` names the source in errors.
+pub fn fit(
+    corr: &[Correspondence],
+    intrinsics: &Intrinsics,
+    mount: &Mount,
+    slant_correction: bool,
+    context: &str,
+) -> Result<Calibration, DataError> {
+    if corr.len() < MIN_CORRESPONDENCES {
+        return Err(DataError::invalid(
+            context,
+            format!(
+                "{} correspondences: expected at least {MIN_CORRESPONDENCES} (at several heights)",
+                corr.len()
+            ),
+        ));
+    }
+    let mut proj = RadarProjector {
+        homography: [0.0; 9],
+        focal_px: intrinsics.fx,
+        radar_dz_m: mount.radar_offset_m[2],
+        d_max_m: 1.0,
+        slant_correction,
+    };
+    let mut src = Vec::with_capacity(corr.len());
+    let mut dst = Vec::with_capacity(corr.len());
+    for c in corr {
+        if c.height_m.is_nan() || c.height_m <= 0.0 {
+            return Err(DataError::invalid(
+                context,
+                format!("correspondence {c:?}: expected height_m > 0"),
+            ));
+        }
+        let (d, x) = proj.floor_point(c.range_m, c.azimuth_rad, c.height_m);
+        let q = proj.intermediate(d, x, c.height_m, 0.0);
+        src.push([q[0] / q[2], q[1] / q[2]]);
+        dst.push([c.u_px, c.v_px]);
+    }
+    proj.homography = homography::fit(&src, &dst).map_err(|m| DataError::invalid(context, m))?;
+    let mut err: Vec<f64> = src
+        .iter()
+        .zip(&dst)
+        .map(
+            |(s, d)| match homography::apply_point(&proj.homography, *s) {
+                Some(p) => ((p[0] - d[0]).powi(2) + (p[1] - d[1]).powi(2)).sqrt(),
+                None => f64::INFINITY,
+            },
+        )
+        .collect();
+    err.sort_by(|a, b| a.total_cmp(b));
+    let median = if err.len() % 2 == 1 {
+        err[err.len() / 2]
+    } else {
+        0.5 * (err[err.len() / 2 - 1] + err[err.len() / 2])
+    };
+    Ok(Calibration {
+        intrinsics: *intrinsics,
+        homography: proj.homography,
+        reprojection_px_median: median,
+        reprojection_px_max: *err.last().unwrap_or(&0.0),
+        slant_correction,
+        radar_dz_m: proj.radar_dz_m,
+        correspondences: corr.len(),
+    })
+}
+
+/// Reads a user CSV of correspondences (`range_m,azimuth_rad,height_m,u_px,v_px`).
+pub fn read_correspondences(path: &Path) -> Result<Vec<Correspondence>, DataError> {
+    let mut rows = CsvRows::open(path, ["range_m", "azimuth_rad", "height_m", "u_px", "v_px"])?;
+    let mut out = Vec::new();
+    while let Some(line) = rows.next_row()? {
+        out.push(Correspondence {
+            range_m: rows.finite(line, 0)? as f64,
+            azimuth_rad: rows.finite(line, 1)? as f64,
+            height_m: rows.finite(line, 2)? as f64,
+            u_px: rows.finite(line, 3)? as f64,
+            v_px: rows.finite(line, 4)? as f64,
+        });
+    }
+    Ok(out)
+}
+
+/// Calibrates from a user CSV of correspondences.
+pub fn calibrate_from_csv(
+    path: &Path,
+    intrinsics: &Intrinsics,
+    mount: &Mount,
+    slant_correction: bool,
+) -> Result<Calibration, DataError> {
+    let corr = read_correspondences(path)?;
+    fit(
+        &corr,
+        intrinsics,
+        mount,
+        slant_correction,
+        &path.display().to_string(),
+    )
+}
+
+/// Matches the rows of `<rec>/reflector.csv` to radar detections (see the module docs). Returns the
+/// correspondences and one warning per row left unmatched.
+pub fn reflector_correspondences(
+    rec: &Recording,
+) -> Result<(Vec<Correspondence>, Vec<String>), DataError> {
+    let path = rec.dir().join(REFLECTOR_FILE);
+    if !path.is_file() {
+        return Err(DataError::Missing {
+            path,
+            what: "reflector ground truth of a calibration recording",
+        });
+    }
+    let mut rows = CsvRows::open(&path, ["t_us", "x_m", "y_m", "u_px", "v_px"])?;
+    let off = rec.meta().mount.radar_offset_m;
+    let period = (1e6 / rec.meta().radar.frame_rate_hz) as i64;
+    let (mut out, mut warnings) = (Vec::new(), Vec::new());
+    while let Some(line) = rows.next_row()? {
+        let t: i64 = rows.field(line, 0)?;
+        let (x, y) = (rows.finite(line, 1)? as f64, rows.finite(line, 2)? as f64);
+        let (u, v) = (rows.finite(line, 3)? as f64, rows.finite(line, 4)? as f64);
+        let Some(h) = rec.altimeter().height_at(t) else {
+            warnings.push(format!(
+                "{}:{line}: no altitude; row skipped",
+                path.display()
+            ));
+            continue;
+        };
+        let hr = h + off[2];
+        let expected = ((x - off[0]).powi(2) + (y - off[1]).powi(2) + hr * hr).sqrt();
+        let dets = rec.detections();
+        let i = dets.partition_point(|d| d.t_us < t);
+        let mut frame_t = None;
+        for j in [i.wrapping_sub(1), i] {
+            if let Some(d) = dets.get(j)
+                && (d.t_us - t).abs() <= period
+                && frame_t.is_none_or(|ft: i64| (d.t_us - t).abs() < (ft - t).abs())
+            {
+                frame_t = Some(d.t_us);
+            }
+        }
+        let best = frame_t.and_then(|ft| {
+            dets.iter()
+                .filter(|d| d.t_us == ft)
+                .min_by(|a, b| {
+                    (a.range_m as f64 - expected)
+                        .abs()
+                        .total_cmp(&(b.range_m as f64 - expected).abs())
+                })
+                .filter(|d| (d.range_m as f64 - expected).abs() <= REFLECTOR_GATE_M)
+        });
+        match best {
+            Some(d) => out.push(Correspondence {
+                range_m: d.range_m as f64,
+                azimuth_rad: d.azimuth_rad as f64,
+                height_m: h,
+                u_px: u,
+                v_px: v,
+            }),
+            None => warnings.push(format!(
+                "{}:{line}: no detection within {REFLECTOR_GATE_M} m of the expected range {expected:.2} m; row skipped",
+                path.display()
+            )),
+        }
+    }
+    Ok((out, warnings))
+}
+
+/// Calibrates from a calibration recording folder (with `reflector.csv`). Returns the calibration
+/// and the warnings of unmatched rows.
+pub fn calibrate_from_recording(
+    dir: &Path,
+    slant_correction: bool,
+) -> Result<(Calibration, Vec<String>), DataError> {
+    let rec = Recording::open(dir)?;
+    let (corr, warnings) = reflector_correspondences(&rec)?;
+    let cal = fit(
+        &corr,
+        &rec.meta().intrinsics,
+        &rec.meta().mount,
+        slant_correction,
+        &dir.join(REFLECTOR_FILE).display().to_string(),
+    )?;
+    Ok((cal, warnings))
+}

@@ -1,0 +1,136 @@
+//! `dataset.toml`: the list of recordings of a dataset folder with their set, difficulty and mode
+//! (DESIGN.md §5).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::DataError;
+use crate::meta::{Difficulty, Mode};
+use crate::recording::Recording;
+
+/// File name of the dataset manifest.
+pub const DATASET_FILE: &str = "dataset.toml";
+
+/// One recording of a dataset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DatasetEntry {
+    /// Recording name (unique in the dataset), e.g. `f-aisles-1`.
+    pub name: String,
+    /// Folder, relative to the dataset folder.
+    pub path: PathBuf,
+    /// Acquisition set, e.g. `f-aisles`.
+    pub set: String,
+    /// Background difficulty.
+    pub difficulty: Difficulty,
+    /// Hover or fly.
+    pub mode: Mode,
+}
+
+/// Contents of `dataset.toml`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct DatasetManifest {
+    /// Recordings, in a fixed order.
+    #[serde(default, rename = "recording")]
+    pub recordings: Vec<DatasetEntry>,
+}
+
+impl DatasetManifest {
+    /// Reads `<dir>/dataset.toml`; a duplicate name is an error.
+    pub fn load(dir: &Path) -> Result<Self, DataError> {
+        let path = dir.join(DATASET_FILE);
+        let text = std::fs::read_to_string(&path).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => DataError::Missing {
+                path: path.clone(),
+                what: "dataset manifest",
+            },
+            _ => DataError::io(&path, e),
+        })?;
+        let m: DatasetManifest = toml::from_str(&text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].lines().count().max(1) as u64)
+                .unwrap_or(0);
+            DataError::parse(&path, line, e.message().to_string())
+        })?;
+        let mut names = std::collections::HashSet::new();
+        for r in &m.recordings {
+            if !names.insert(r.name.as_str()) {
+                return Err(DataError::parse(
+                    &path,
+                    0,
+                    format!("recording `{}` listed twice; expected unique names", r.name),
+                ));
+            }
+        }
+        Ok(m)
+    }
+
+    /// Writes `<dir>/dataset.toml`.
+    pub fn save(&self, dir: &Path) -> Result<(), DataError> {
+        let path = dir.join(DATASET_FILE);
+        let text = toml::to_string_pretty(self).expect("manifest serialises");
+        std::fs::write(&path, text).map_err(|e| DataError::io(&path, e))
+    }
+
+    /// Builds a manifest from the recording folders directly under `dir` (sorted by name).
+    pub fn scan(dir: &Path) -> Result<Self, DataError> {
+        let mut recordings = Vec::new();
+        let entries = std::fs::read_dir(dir).map_err(|e| DataError::io(dir, e))?;
+        for entry in entries {
+            let p = entry.map_err(|e| DataError::io(dir, e))?.path();
+            if !p.join(crate::recording::META_FILE).is_file() {
+                continue;
+            }
+            let meta = crate::meta::RecordingMeta::load(&p.join(crate::recording::META_FILE))?;
+            recordings.push(DatasetEntry {
+                name: meta.name.clone(),
+                path: PathBuf::from(p.file_name().unwrap_or_default()),
+                set: meta.set.clone(),
+                difficulty: meta.difficulty,
+                mode: meta.mode,
+            });
+        }
+        recordings.sort_by(|a, b| a.name.cmp(&b.name));
+        Ok(DatasetManifest { recordings })
+    }
+
+    /// Opens every listed recording under `dir`.
+    pub fn open_all(&self, dir: &Path) -> Result<Vec<Recording>, DataError> {
+        self.recordings
+            .iter()
+            .map(|r| Recording::open(&dir.join(&r.path)))
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn manifest_round_trip_and_duplicate_names() {
+        let d = tempfile::tempdir().unwrap();
+        let e = |name: &str| DatasetEntry {
+            name: name.into(),
+            path: name.into(),
+            set: "f-aisles".into(),
+            difficulty: Difficulty::Challenging,
+            mode: Mode::Fly,
+        };
+        let m = DatasetManifest {
+            recordings: vec![e("f-aisles-1"), e("f-aisles-2")],
+        };
+        m.save(d.path()).unwrap();
+        assert_eq!(DatasetManifest::load(d.path()).unwrap(), m);
+        let dup = DatasetManifest {
+            recordings: vec![e("a"), e("a")],
+        };
+        dup.save(d.path()).unwrap();
+        let err = DatasetManifest::load(d.path()).unwrap_err().to_string();
+        assert!(
+            err.contains("dataset.toml") && err.contains("twice"),
+            "{err}"
+        );
+    }
+}

@@ -1,0 +1,51 @@
+//! The experiment's error type: one variant per stage, each naming what failed.
+
+use std::path::PathBuf;
+
+/// Why an experiment stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    /// The plan or the command line is inconsistent.
+    #[error("experiment plan: {0}")]
+    Plan(String),
+    /// Reading or writing a file.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A JSON/TOML file of the experiment could not be read or written.
+    #[error("{}: {message}", path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What was wrong.
+        message: String,
+    },
+    /// Simulation failed.
+    #[error("simulation: {0}")]
+    Sim(#[from] uavsafe_sim::SimError),
+    /// Data loading or preprocessing failed.
+    #[error("data: {0}")]
+    Data(#[from] uavsafe_data::DataError),
+    /// Training or inference failed.
+    #[error("model: {0}")]
+    Nn(#[from] uavsafe_nn::NnError),
+    /// Metrics or report failed.
+    #[error("evaluation: {0}")]
+    Eval(#[from] uavsafe_eval::EvalError),
+    /// The user stopped the run (it resumes where it stopped).
+    #[error("stopped; run the same command again to resume")]
+    Stopped,
+}
+
+impl ExperimentError {
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        ExperimentError::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}

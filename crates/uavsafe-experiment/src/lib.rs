@@ -1,0 +1,21 @@
+//! uavsafe-experiment: the paper's experiments end to end (simulate → train → evaluate under sensor
+//! faults → report), resumable, over the library crates.
+//!
+//! - [`plan`]: presets (`tiny`, `quick`, `paper`) and the five compared models.
+//! - [`sensor_set`]: test-time sensor ablations (which modalities are zeroed).
+//! - [`source`]: the data crate's dataset as the training crate's sample source.
+//! - [`runner`]: the resumable experiment itself.
+
+pub mod error;
+pub mod evaluate;
+pub mod plan;
+pub mod runner;
+pub mod sensor_set;
+pub mod source;
+
+pub use error::ExperimentError;
+pub use evaluate::{ModelEvaluation, evaluate_model};
+pub use plan::{ExperimentPlan, FoldPlan, ModelKind, SimPlan};
+pub use runner::{Context, Event, run};
+pub use sensor_set::SensorSet;
+pub use source::DatasetSource;

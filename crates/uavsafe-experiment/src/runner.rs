@@ -1,0 +1,552 @@
+//! The experiment runner: simulate a dataset when none is given, train every (model, seed, fold),
+//! predict under every test-time sensor combination, aggregate over folds and seeds, and write
+//! results.json, report.md, PR plots and sample frames.
+//!
+//! Layout of `OUT/` (every file is written to a temporary name and renamed, so a killed run never
+//! leaves a half-written file that looks complete; running the same command again resumes):
+//!
+//! ```text
+//! OUT/plan.toml                                 the plan this folder was started with
+//! OUT/data/                                     the simulated dataset (only without --data)
+//! OUT/calibration.toml                          homography estimated from DATA/calibration/ (if DATA has none)
+//! OUT/cache/                                    tensor cache (u8) shared by all runs
+//! OUT/runs/MODEL/seed-S/FOLD/                   one training run (uavsafe-nn checkpoint layout)
+//! OUT/runs/MODEL/seed-S/FOLD/predictions.json   its test predictions under every sensor set
+//! OUT/results.json, OUT/report.md, OUT/*.png|svg, OUT/samples/*.png
+//! ```
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use uavsafe_data::calibration::Calibration;
+use uavsafe_data::folds::Fold;
+use uavsafe_data::frame_dataset::{CacheConfig, CacheDtype, FrameDataset};
+use uavsafe_data::tensor::TensorSpec;
+use uavsafe_data::{DatasetManifest, Recording};
+use uavsafe_eval::report::SampleFrame;
+use uavsafe_eval::{FoldData, Results, RunResult};
+use uavsafe_nn::{
+    BackendConfig, ModelConfig, Progress, SampleSource, SqueezeNetVersion, TrainConfig, TrainSample,
+    checkpoint,
+};
+
+use crate::error::ExperimentError;
+use crate::plan::{ExperimentPlan, FoldPlan, ModelKind};
+use crate::sensor_set::SensorSet;
+use crate::source::DatasetSource;
+
+/// What the runner reports while it works.
+#[derive(Debug)]
+pub enum Event<'a> {
+    /// A stage starts (a human-readable line).
+    Stage(String),
+    /// The simulator finished `done` of `total` recordings.
+    Sim {
+        /// Recordings done.
+        done: usize,
+        /// Recordings in all.
+        total: usize,
+    },
+    /// Training run `index` of `total` (`label` = MODEL/seed-S/FOLD) starts or is skipped.
+    Run {
+        /// MODEL/seed-S/FOLD.
+        label: String,
+        /// 0-based.
+        index: usize,
+        /// Runs in all.
+        total: usize,
+        /// `true` when the run had finished before and is not redone.
+        cached: bool,
+    },
+    /// A training step.
+    Train(&'a Progress),
+}
+
+/// Where an experiment runs.
+#[derive(Debug, Clone)]
+pub struct Context {
+    /// The plan.
+    pub plan: ExperimentPlan,
+    /// An existing dataset (folder with dataset.toml); `None` = simulate into `OUT/data`.
+    pub data: Option<PathBuf>,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Source revision stored in checkpoints.
+    pub revision: String,
+    /// Backend for training and inference.
+    pub backend: BackendConfig,
+}
+
+/// One run's test predictions under every sensor set.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct RunPredictions {
+    /// Labels of the test frames, in dataset order.
+    pub truths: Vec<uavsafe_eval::Truth>,
+    /// (recording, frame) of each test frame.
+    pub frames: Vec<(String, u32)>,
+    /// Sensor-set key → one prediction per test frame.
+    pub sensors: BTreeMap<String, Vec<uavsafe_eval::Prediction>>,
+}
+
+/// Runs (or resumes) the whole experiment and returns its results.
+pub fn run(
+    ctx: &Context,
+    on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
+) -> Result<Results, ExperimentError> {
+    let started = Instant::now();
+    let out = &ctx.out;
+    fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
+    check_plan(out, &ctx.plan)?;
+    let previous_wall = read_wall(out);
+
+    let data_dir = ensure_data(ctx, on_event)?;
+    let manifest = DatasetManifest::load(&data_dir)?;
+    let calibration = ensure_calibration(&data_dir, out, on_event)?;
+    let folds = make_folds(&ctx.plan, &manifest)?;
+    if folds.is_empty() {
+        return Err(ExperimentError::Plan(format!(
+            "{}: the dataset has no recordings the {:?} fold plan can test on",
+            data_dir.display(),
+            ctx.plan.folds
+        )));
+    }
+
+    let spec = TensorSpec {
+        downscale: ctx.plan.downscale,
+    };
+    let cache = CacheConfig {
+        dir: out.join("cache"),
+        dtype: CacheDtype::U8,
+    };
+    let total = ctx.plan.models.len() * ctx.plan.seeds.len() * folds.len();
+    let mut index = 0;
+    for fold in &folds {
+        let _ = on_event(Event::Stage(format!(
+            "fold {}: train on {} recordings, test on {}",
+            fold.name,
+            fold.train.len(),
+            fold.test.join(", ")
+        )));
+        let paths = |names: &[String]| -> Vec<PathBuf> { names.iter().map(|n| data_dir.join(n)).collect() };
+        let mut datasets: Option<(FrameDataset, FrameDataset)> = None;
+        for &model in &ctx.plan.models {
+            for &seed in &ctx.plan.seeds {
+                let label = format!("{}/seed-{seed}/{}", model.key(), fold.name);
+                let run_dir = out.join("runs").join(&label);
+                let pred_path = run_dir.join("predictions.json");
+                let cached = pred_path.exists();
+                if on_event(Event::Run {
+                    label: label.clone(),
+                    index,
+                    total,
+                    cached,
+                })
+                .is_break()
+                {
+                    return Err(ExperimentError::Stopped);
+                }
+                index += 1;
+                if cached {
+                    continue;
+                }
+                if datasets.is_none() {
+                    let _ = on_event(Event::Stage(format!("indexing fold {}", fold.name)));
+                    let train = FrameDataset::new(&paths(&fold.train), spec, calibration.as_ref(), Some(&cache))?;
+                    let test = FrameDataset::new(&paths(&fold.test), spec, calibration.as_ref(), Some(&cache))?;
+                    datasets = Some((train, test));
+                }
+                let (train, test) = datasets.as_ref().expect("set just above");
+                let config = train_config(ctx, model, seed, train)?;
+                let model_path = train_or_resume(&config, train, &run_dir, &ctx.revision, on_event)?;
+                let predictions = predict_all(&model_path, &ctx.backend, test, &ctx.plan.sensor_sets)?;
+                write_json_atomic(&pred_path, &predictions)?;
+            }
+        }
+    }
+
+    let _ = on_event(Event::Stage("aggregating".into()));
+    let wall_s = previous_wall + started.elapsed().as_secs_f64();
+    let mut results = aggregate(ctx, &folds, wall_s)?;
+    results.sample_frames = sample_frames(ctx, &data_dir, &folds)?;
+    results.notes = notes(ctx, &data_dir, calibration.as_ref());
+    results.save_json(&out.join("results.json"))?;
+    uavsafe_eval::write_report(out, &results)?;
+    write_wall(out, wall_s)?;
+    Ok(results)
+}
+
+/// The plan a folder was started with must be the plan it is resumed with.
+fn check_plan(out: &Path, plan: &ExperimentPlan) -> Result<(), ExperimentError> {
+    let path = out.join("plan.toml");
+    let text = toml::to_string_pretty(plan).map_err(|e| ExperimentError::Format {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    match fs::read_to_string(&path) {
+        Ok(old) if old == text => Ok(()),
+        Ok(_) => Err(ExperimentError::Plan(format!(
+            "{} holds a different experiment (its plan.toml differs); use another --out",
+            out.display()
+        ))),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => write_atomic(&path, text.as_bytes()),
+        Err(e) => Err(ExperimentError::io(&path, e)),
+    }
+}
+
+fn read_wall(out: &Path) -> f64 {
+    fs::read_to_string(out.join("wall_s"))
+        .ok()
+        .and_then(|s| s.trim().parse().ok())
+        .unwrap_or(0.0)
+}
+
+fn write_wall(out: &Path, wall_s: f64) -> Result<(), ExperimentError> {
+    write_atomic(&out.join("wall_s"), format!("{wall_s}\n").as_bytes())
+}
+
+/// The dataset folder: `--data`, or `OUT/data` simulated (resumably) from the plan.
+fn ensure_data(
+    ctx: &Context,
+    on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
+) -> Result<PathBuf, ExperimentError> {
+    if let Some(d) = &ctx.data {
+        if !d.join("dataset.toml").exists() {
+            return Err(ExperimentError::Plan(format!(
+                "{}: not a dataset (no dataset.toml); run `uavsafe simulate --out {}` or convert your recordings",
+                d.display(),
+                d.display()
+            )));
+        }
+        return Ok(d.clone());
+    }
+    let dir = ctx.out.join("data");
+    if dir.join("dataset.toml").exists() {
+        return Ok(dir);
+    }
+    let _ = on_event(Event::Stage(format!(
+        "simulating {} acquisitions × {} s into {}",
+        ctx.plan.sim.only.as_ref().map_or(30, Vec::len),
+        ctx.plan.sim.duration_s,
+        dir.display()
+    )));
+    let opts = uavsafe_sim::SimOptions {
+        out: dir.clone(),
+        duration_s: ctx.plan.sim.duration_s,
+        only: ctx.plan.sim.only.clone(),
+        seed: ctx.plan.sim.seed,
+        ..uavsafe_sim::SimOptions::default()
+    };
+    let done = std::sync::Mutex::new(Vec::new());
+    uavsafe_sim::simulate_dataset(&opts, &|p: uavsafe_sim::SimProgress| {
+        done.lock().expect("no panics while locked").push(p)
+    })?;
+    let n = done.into_inner().map(|v| v.len()).unwrap_or(0);
+    let _ = on_event(Event::Sim { done: n, total: n });
+    Ok(dir)
+}
+
+/// DATA/calibration.toml, else OUT/calibration.toml, else a homography estimated from
+/// DATA/calibration/ into OUT/calibration.toml, else none (the radar channel stays zero, with a
+/// note in the report).
+pub fn ensure_calibration(
+    data: &Path,
+    out: &Path,
+    on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
+) -> Result<Option<Calibration>, ExperimentError> {
+    for p in [data.join("calibration.toml"), out.join("calibration.toml")] {
+        if p.exists() {
+            return Ok(Some(Calibration::load(&p)?));
+        }
+    }
+    let rec = data.join("calibration");
+    if !rec.exists() {
+        return Ok(None);
+    }
+    let _ = on_event(Event::Stage(format!("estimating the radar homography from {}", rec.display())));
+    let (cal, warnings) = uavsafe_data::calibration::calibrate_from_recording(&rec, true)?;
+    for w in warnings {
+        let _ = on_event(Event::Stage(format!("calibration: {w}")));
+    }
+    cal.save(&out.join("calibration.toml"))?;
+    Ok(Some(cal))
+}
+
+fn make_folds(plan: &ExperimentPlan, manifest: &DatasetManifest) -> Result<Vec<Fold>, ExperimentError> {
+    Ok(match plan.folds {
+        FoldPlan::Paper => uavsafe_data::folds::paper_folds(manifest)?,
+        FoldPlan::Quick => vec![uavsafe_data::folds::quick_split(manifest, usize::MAX)?],
+    })
+}
+
+fn train_config(
+    ctx: &Context,
+    model: ModelKind,
+    seed: u64,
+    train: &FrameDataset,
+) -> Result<TrainConfig, ExperimentError> {
+    let first = train.get(0)?;
+    let config = TrainConfig {
+        model: ModelConfig {
+            variant: model.variant(),
+            squeezenet: SqueezeNetVersion::V1_1,
+            height: first.height,
+            width: first.width,
+            head: Default::default(),
+        },
+        epochs_box: ctx.plan.epochs_box,
+        epochs_presence: ctx.plan.epochs_presence,
+        batch_size: ctx.plan.batch_size,
+        learning_rate: ctx.plan.learning_rate,
+        adam_epsilon: 1e-8,
+        seed,
+        curriculum: model.curriculum(),
+        backend: ctx.backend,
+    };
+    config.validate()?;
+    Ok(config)
+}
+
+/// Trains the run in `dir` (or resumes it) and returns the final model folder.
+fn train_or_resume(
+    config: &TrainConfig,
+    train: &FrameDataset,
+    dir: &Path,
+    revision: &str,
+    on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
+) -> Result<PathBuf, ExperimentError> {
+    let final_dir = dir.join("model");
+    if final_dir.join("model.bpk").exists() {
+        return Ok(final_dir);
+    }
+    let source = DatasetSource::new(train);
+    let mut progress = |p: &Progress| on_event(Event::Train(p));
+    let report = if checkpoint::latest(dir)?.is_some() {
+        uavsafe_nn::resume(dir, &source, None, &mut progress)?
+    } else {
+        uavsafe_nn::train(config, &source, None, dir, revision, &mut progress)?
+    };
+    report.model_dir.ok_or(ExperimentError::Stopped)
+}
+
+/// Test predictions of the model in `model_dir` under every sensor set.
+pub(crate) fn predict_all(
+    model_dir: &Path,
+    backend: &BackendConfig,
+    test: &FrameDataset,
+    sets: &[SensorSet],
+) -> Result<RunPredictions, ExperimentError> {
+    let device = backend.device()?;
+    let model = uavsafe_nn::load_model(model_dir, &device)?;
+    let source = DatasetSource::new(test);
+    let mut out = RunPredictions {
+        truths: Vec::with_capacity(test.len()),
+        frames: Vec::with_capacity(test.len()),
+        sensors: sets.iter().map(|s| (s.key().to_string(), Vec::new())).collect(),
+    };
+    const BATCH: usize = 32;
+    let mut start = 0;
+    while start < source.len() {
+        let end = (start + BATCH).min(source.len());
+        let mut base: Vec<TrainSample> = Vec::with_capacity(end - start);
+        for i in start..end {
+            let s = test.get(i)?;
+            out.frames.push((s.recording.clone(), s.frame));
+            base.push(source.get(i)?);
+        }
+        for s in &base {
+            out.truths.push(uavsafe_eval::Truth {
+                present: s.present,
+                bbox: s.bbox,
+            });
+        }
+        for &set in sets {
+            let batch: Vec<TrainSample> = base
+                .iter()
+                .map(|s| {
+                    let mut s = s.clone();
+                    set.apply(&mut s.tensor, s.height * s.width);
+                    s
+                })
+                .collect();
+            let preds = uavsafe_nn::predict(&model, &batch)?;
+            let dst = out.sensors.get_mut(set.key()).expect("inserted above");
+            dst.extend(preds.into_iter().map(|p| uavsafe_eval::Prediction {
+                score: p.presence,
+                bbox: p.bbox,
+            }));
+        }
+        start = end;
+    }
+    Ok(out)
+}
+
+fn read_predictions(path: &Path) -> Result<RunPredictions, ExperimentError> {
+    let text = fs::read_to_string(path).map_err(|e| ExperimentError::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| ExperimentError::Format {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
+/// Peak F1 / AP per (model, sensors, seed), pooled over folds, then mean ± std over seeds.
+fn aggregate(ctx: &Context, folds: &[Fold], wall_s: f64) -> Result<Results, ExperimentError> {
+    let mut runs = Vec::new();
+    for &model in &ctx.plan.models {
+        for &seed in &ctx.plan.seeds {
+            let preds: Vec<RunPredictions> = folds
+                .iter()
+                .map(|f| {
+                    let p = ctx
+                        .out
+                        .join("runs")
+                        .join(model.key())
+                        .join(format!("seed-{seed}"))
+                        .join(&f.name)
+                        .join("predictions.json");
+                    read_predictions(&p)
+                })
+                .collect::<Result<_, _>>()?;
+            for &set in &ctx.plan.sensor_sets {
+                let data: Vec<FoldData<'_>> = folds
+                    .iter()
+                    .zip(&preds)
+                    .map(|(f, p)| FoldData {
+                        name: &f.name,
+                        predictions: &p.sensors[set.key()],
+                        truths: &p.truths,
+                    })
+                    .collect();
+                let eval = uavsafe_eval::evaluate_folds(&data)?;
+                runs.push(RunResult::new(model.key(), set.key(), seed, &eval));
+            }
+        }
+    }
+    Ok(Results::from_runs(wall_s, runs)?)
+}
+
+/// A few test frames of the first fold with SAUL's boxes (all sensors and RGB fault) and the truth.
+fn sample_frames(ctx: &Context, data: &Path, folds: &[Fold]) -> Result<Vec<SampleFrame>, ExperimentError> {
+    let model = if ctx.plan.models.contains(&ModelKind::Saul) {
+        ModelKind::Saul
+    } else {
+        match ctx.plan.models.first() {
+            Some(&m) => m,
+            None => return Ok(Vec::new()),
+        }
+    };
+    let (Some(fold), Some(&seed)) = (folds.first(), ctx.plan.seeds.first()) else {
+        return Ok(Vec::new());
+    };
+    let run = ctx
+        .out
+        .join("runs")
+        .join(model.key())
+        .join(format!("seed-{seed}"))
+        .join(&fold.name);
+    let preds = read_predictions(&run.join("predictions.json"))?;
+    let present: Vec<usize> = (0..preds.truths.len()).filter(|&i| preds.truths[i].present).collect();
+    let absent: Vec<usize> = (0..preds.truths.len()).filter(|&i| !preds.truths[i].present).collect();
+    let mut picks: Vec<usize> = Vec::new();
+    for k in 1..=3 {
+        if let Some(&i) = present.get(present.len() * k / 4) {
+            picks.push(i);
+        }
+    }
+    if let Some(&i) = absent.get(absent.len() / 2) {
+        picks.push(i);
+    }
+    let dir = ctx.out.join("samples");
+    fs::create_dir_all(&dir).map_err(|e| ExperimentError::io(&dir, e))?;
+    let mut written = Vec::new();
+    for i in picks {
+        let (rec_name, frame_no) = &preds.frames[i];
+        let rec = Recording::open(&data.join(rec_name))?;
+        let Some(frame) = rec.frames()?.nth(*frame_no as usize).transpose()? else {
+            continue;
+        };
+        let (w, h) = (frame.width as usize, frame.height as usize);
+        let mut rgb = Vec::with_capacity(w * h * 3);
+        for y in 0..h {
+            for x in 0..w {
+                rgb.extend_from_slice(&frame.rgb(x, y));
+            }
+        }
+        let truth = preds.truths[i].present.then_some(preds.truths[i].bbox);
+        for set in [SensorSet::All, SensorSet::RgbFault] {
+            let Some(p) = preds.sensors.get(set.key()).and_then(|v| v.get(i)) else {
+                continue;
+            };
+            let name = format!("{rec_name}-{frame_no:05}-{}.png", set.key());
+            let path = dir.join(&name);
+            let shown = (p.score >= 0.5).then_some(p.bbox);
+            uavsafe_eval::plot::write_sample_frame(&path, w as u32, h as u32, &rgb, shown, truth)?;
+            written.push(SampleFrame {
+                path: format!("samples/{name}"),
+                caption: format!(
+                    "{} frame {frame_no}, {} model, sensors {}: presence {:.2} (box drawn when ≥ 0.5); truth {}",
+                    rec_name,
+                    model.key(),
+                    set.key(),
+                    p.score,
+                    if truth.is_some() { "present" } else { "absent" }
+                ),
+            });
+        }
+    }
+    Ok(written)
+}
+
+fn notes(ctx: &Context, data: &Path, calibration: Option<&Calibration>) -> Vec<String> {
+    let p = &ctx.plan;
+    let mut n = vec![
+        format!(
+            "Preset `{}`: input downscale {} , {} + {} epochs, batch {}, Adam lr {}, seeds {:?}, {:?} folds; data {}.",
+            p.preset,
+            p.downscale,
+            p.epochs_box,
+            p.epochs_presence,
+            p.batch_size,
+            p.learning_rate,
+            p.seeds,
+            p.folds,
+            data.display()
+        ),
+        "Peak F1 per (model, sensors, seed) is computed on the pooled test frames of all folds; the tables give mean ± sample std over seeds (n = seeds).".into(),
+    ];
+    if p.learning_rate != 5e-5 || p.epochs_box != 300 {
+        n.push(format!(
+            "This preset departs from the paper's 300 + 40 epochs at lr 5e-5 (it has {} + {} epochs at lr {}): a short schedule needs a larger step. Figures are not comparable in size with the paper's.",
+            p.epochs_box, p.epochs_presence, p.learning_rate
+        ));
+    }
+    match calibration {
+        Some(c) => n.push(format!(
+            "Radar homography: reprojection error median {:.2} px, max {:.2} px.",
+            c.reprojection_px_median, c.reprojection_px_max
+        )),
+        None => n.push("No radar calibration was found: the radar channel is zero in every tensor.".into()),
+    }
+    n
+}
+
+fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), ExperimentError> {
+    let text = serde_json::to_vec(value).map_err(|e| ExperimentError::Format {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    write_atomic(path, &text)
+}
+
+/// Writes `bytes` to `path.tmp`, then renames it over `path`.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
+    if let Some(dir) = path.parent() {
+        fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
+    }
+    let tmp = path.with_extension("tmp");
+    fs::write(&tmp, bytes).map_err(|e| ExperimentError::io(&tmp, e))?;
+    fs::rename(&tmp, path).map_err(|e| ExperimentError::io(path, e))
+}

@@ -1,0 +1,57 @@
+//! Backend selection. Model code is backend-free (burn 0.22 tensors take their backend from the
+//! `Device`); this picks the device: `flex` (pure-Rust CPU, always built), `wgpu` (Vulkan, cargo
+//! feature `wgpu`) or `cuda` (cargo feature `cuda`, needs the CUDA toolkit; not built in CI).
+
+use burn::tensor::Device;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{NnError, Result};
+
+/// Which burn backend runs the model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BackendKind {
+    /// burn's flex CPU backend (rayon threads; `RAYON_NUM_THREADS` caps them).
+    #[default]
+    Flex,
+    /// burn's wgpu backend on Vulkan.
+    Wgpu,
+    /// burn's CUDA backend.
+    Cuda,
+}
+
+/// Backend options of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BackendConfig {
+    /// The backend.
+    pub kind: BackendKind,
+    /// GPU index for `cuda`.
+    pub gpu: usize,
+}
+
+impl BackendConfig {
+    /// The (plain, non-autodiff) device; an error if the backend is not compiled in.
+    pub fn device(&self) -> Result<Device> {
+        match self.kind {
+            BackendKind::Flex => Ok(Device::flex()),
+            #[cfg(feature = "wgpu")]
+            BackendKind::Wgpu => Ok(Device::vulkan(Default::default())),
+            #[cfg(feature = "cuda")]
+            BackendKind::Cuda => Ok(Device::cuda(self.gpu)),
+            #[allow(unreachable_patterns)]
+            other => Err(NnError::Backend(other.name().into())),
+        }
+    }
+}
+
+impl BackendKind {
+    /// Lower-case name, as in the config file.
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendKind::Flex => "flex",
+            BackendKind::Wgpu => "wgpu",
+            BackendKind::Cuda => "cuda",
+        }
+    }
+}

@@ -1,0 +1,265 @@
+//! Modality dropout, the one mechanism behind BlackIn (Nobis et al. 2019) and SAUL (paper
+//! Algorithm 1): a schedule maps each epoch of a training phase to a zeroing probability per
+//! modality (RGB, DVS, radar); each training sample then loses each whole modality (RGB = channels
+//! 0–2, DVS = 3–4, radar = 5) independently with that probability. The zeros are written into the
+//! input tensor itself, so the cross-fusion highway (channels 3–5) sees the same zeros as the
+//! backbone.
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{NnError, Result};
+
+/// Channel ranges of the three modalities in T: RGB, DVS, radar.
+pub const MODALITY_CHANNELS: [std::ops::Range<usize>; 3] = [0..3, 3..5, 5..6];
+
+/// Probabilities p = (RGB, DVS, radar) of BlackIn as trained in the paper.
+pub const BLACKIN_P: [f32; 3] = [0.3, 0.09, 0.0];
+/// SAUL's p_a, the first half of each phase.
+pub const SAUL_P_A: [f32; 3] = [0.7, 0.2, 0.0];
+/// SAUL's p_b, the second half of each phase.
+pub const SAUL_P_B: [f32; 3] = [0.1, 0.0, 0.0];
+
+/// Probabilities `p` for the phase epochs `start_epoch..end_epoch` (0-based, end exclusive).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stage {
+    /// First epoch of the stage (0-based, within the phase).
+    pub start_epoch: usize,
+    /// One past the last epoch of the stage.
+    pub end_epoch: usize,
+    /// Zeroing probability of (RGB, DVS, radar).
+    pub p: [f32; 3],
+}
+
+/// A schedule for one phase. Epochs that no stage covers use p = 0.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DropoutSchedule {
+    /// Non-overlapping stages.
+    pub stages: Vec<Stage>,
+}
+
+impl DropoutSchedule {
+    /// One probability vector for every epoch.
+    pub fn constant(p: [f32; 3], epochs: usize) -> Self {
+        DropoutSchedule {
+            stages: vec![Stage {
+                start_epoch: 0,
+                end_epoch: epochs,
+                p,
+            }],
+        }
+    }
+
+    /// `first` for the first half of `epochs` (rounded up), `second` for the rest.
+    pub fn halves(first: [f32; 3], second: [f32; 3], epochs: usize) -> Self {
+        let half = epochs.div_ceil(2);
+        DropoutSchedule {
+            stages: vec![
+                Stage {
+                    start_epoch: 0,
+                    end_epoch: half,
+                    p: first,
+                },
+                Stage {
+                    start_epoch: half,
+                    end_epoch: epochs,
+                    p: second,
+                },
+            ],
+        }
+    }
+
+    /// The probabilities in force at `epoch`.
+    pub fn probabilities(&self, epoch: usize) -> [f32; 3] {
+        self.stages
+            .iter()
+            .find(|s| (s.start_epoch..s.end_epoch).contains(&epoch))
+            .map_or([0.0; 3], |s| s.p)
+    }
+
+    /// Probabilities in [0, 1], ranges not empty and not overlapping.
+    pub fn validate(&self, what: &str) -> Result<()> {
+        for (i, s) in self.stages.iter().enumerate() {
+            if s.start_epoch >= s.end_epoch {
+                return Err(NnError::Config(format!(
+                    "{what} stage {i}: start_epoch {} must be below end_epoch {}",
+                    s.start_epoch, s.end_epoch
+                )));
+            }
+            if let Some(p) = s.p.iter().find(|p| !(0.0..=1.0).contains(*p)) {
+                return Err(NnError::Config(format!(
+                    "{what} stage {i}: probability {p} is not in [0, 1]"
+                )));
+            }
+            for (j, t) in self.stages.iter().enumerate().skip(i + 1) {
+                if s.start_epoch < t.end_epoch && t.start_epoch < s.end_epoch {
+                    return Err(NnError::Config(format!(
+                        "{what}: stages {i} and {j} overlap"
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Which dropout curriculum a training run uses.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Curriculum {
+    /// No modality dropout.
+    None,
+    /// BlackIn: fixed p = (0.3, 0.09, 0) in both phases.
+    #[serde(rename = "blackin")]
+    BlackIn,
+    /// SAUL: p_a = (0.7, 0.2, 0) for the first half of each phase, then p_b = (0.1, 0, 0).
+    #[default]
+    Saul,
+    /// User schedules, one per phase.
+    Custom {
+        /// Phase 1 (box regression).
+        box_phase: DropoutSchedule,
+        /// Phase 2 (presence).
+        presence_phase: DropoutSchedule,
+    },
+}
+
+impl Curriculum {
+    /// The schedule of phase `presence` (false = box phase) that lasts `epochs` epochs.
+    pub fn schedule(&self, presence: bool, epochs: usize) -> DropoutSchedule {
+        match self {
+            Curriculum::None => DropoutSchedule::default(),
+            Curriculum::BlackIn => DropoutSchedule::constant(BLACKIN_P, epochs),
+            Curriculum::Saul => DropoutSchedule::halves(SAUL_P_A, SAUL_P_B, epochs),
+            Curriculum::Custom {
+                box_phase,
+                presence_phase,
+            } => {
+                if presence {
+                    presence_phase.clone()
+                } else {
+                    box_phase.clone()
+                }
+            }
+        }
+    }
+
+    /// Checks custom schedules.
+    pub fn validate(&self) -> Result<()> {
+        if let Curriculum::Custom {
+            box_phase,
+            presence_phase,
+        } = self
+        {
+            box_phase.validate("curriculum.custom.box_phase")?;
+            presence_phase.validate("curriculum.custom.presence_phase")?;
+        }
+        Ok(())
+    }
+}
+
+/// Zeroes whole modalities of the `n` samples in `batch` (`n × 6 × plane`, CHW per sample) with
+/// probabilities `p`. Draws exactly three numbers per sample, whatever `p`, so the RNG stream does
+/// not depend on the schedule. Returns, per sample, which modalities were zeroed.
+pub fn apply(batch: &mut [f32], plane: usize, p: [f32; 3], rng: &mut ChaCha8Rng) -> Vec<[bool; 3]> {
+    let per_sample = 6 * plane;
+    batch
+        .chunks_mut(per_sample)
+        .map(|sample| {
+            let mut dropped = [false; 3];
+            for (m, range) in MODALITY_CHANNELS.iter().enumerate() {
+                let u: f32 = rng.random();
+                if u < p[m] {
+                    dropped[m] = true;
+                    sample[range.start * plane..range.end * plane].fill(0.0);
+                }
+            }
+            dropped
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn saul_halves_each_phase_as_in_the_paper() {
+        // Paper §V: p_a for the first 150 of 300 box epochs and the first 20 of 40 presence epochs.
+        let s = Curriculum::Saul.schedule(false, 300);
+        assert_eq!(s.probabilities(0), SAUL_P_A);
+        assert_eq!(s.probabilities(149), SAUL_P_A);
+        assert_eq!(s.probabilities(150), SAUL_P_B);
+        assert_eq!(s.probabilities(299), SAUL_P_B);
+        let s = Curriculum::Saul.schedule(true, 40);
+        assert_eq!(s.probabilities(19), SAUL_P_A);
+        assert_eq!(s.probabilities(20), SAUL_P_B);
+        let b = Curriculum::BlackIn.schedule(true, 40);
+        assert_eq!(b.probabilities(0), [0.3, 0.09, 0.0]);
+        assert_eq!(b.probabilities(39), [0.3, 0.09, 0.0]);
+        assert_eq!(
+            Curriculum::None.schedule(false, 10).probabilities(3),
+            [0.0; 3]
+        );
+    }
+
+    #[test]
+    fn zeroes_whole_modalities_at_the_configured_rate() {
+        let plane = 4;
+        let n = 4000;
+        let mut batch = vec![1.0f32; n * 6 * plane];
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let dropped = apply(&mut batch, plane, [0.7, 0.2, 0.0], &mut rng);
+        for (sample, d) in batch.chunks(6 * plane).zip(&dropped) {
+            for (m, r) in MODALITY_CHANNELS.iter().enumerate() {
+                let vals = &sample[r.start * plane..r.end * plane];
+                let want = if d[m] { 0.0 } else { 1.0 };
+                assert!(vals.iter().all(|&v| v == want));
+            }
+        }
+        let rate = |m: usize| dropped.iter().filter(|d| d[m]).count() as f64 / n as f64;
+        // Binomial standard deviation at n = 4000 is below 0.008: allow 4 sigma.
+        assert!((rate(0) - 0.7).abs() < 0.03, "{}", rate(0));
+        assert!((rate(1) - 0.2).abs() < 0.03, "{}", rate(1));
+        assert_eq!(rate(2), 0.0);
+        // Modalities are drawn independently: both dropped ≈ 0.7 · 0.2.
+        let both = dropped.iter().filter(|d| d[0] && d[1]).count() as f64 / n as f64;
+        assert!((both - 0.14).abs() < 0.03, "{both}");
+    }
+
+    #[test]
+    fn rejects_bad_schedules() {
+        let bad_p = DropoutSchedule::constant([1.5, 0.0, 0.0], 3);
+        assert!(bad_p.validate("x").is_err());
+        let overlap = DropoutSchedule {
+            stages: vec![
+                Stage {
+                    start_epoch: 0,
+                    end_epoch: 5,
+                    p: [0.0; 3],
+                },
+                Stage {
+                    start_epoch: 4,
+                    end_epoch: 6,
+                    p: [0.0; 3],
+                },
+            ],
+        };
+        assert!(
+            overlap
+                .validate("x")
+                .unwrap_err()
+                .to_string()
+                .contains("overlap")
+        );
+        assert!(
+            DropoutSchedule::halves(SAUL_P_A, SAUL_P_B, 7)
+                .validate("x")
+                .is_ok()
+        );
+    }
+}

@@ -1,0 +1,86 @@
+//! The Fire module of SqueezeNet (Iandola et al. 2016): a 1×1 "squeeze" convolution followed by
+//! parallel 1×1 and 3×3 "expand" convolutions whose outputs are concatenated, each with a ReLU.
+
+use burn::module::Module;
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::{Initializer, PaddingConfig2d};
+use burn::tensor::activation::relu;
+use burn::tensor::{Device, Tensor};
+use rand_chacha::ChaCha8Rng;
+
+use crate::init;
+
+/// Channel counts of one Fire module, in torchvision's order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FireSpec {
+    /// Input channels.
+    pub inplanes: usize,
+    /// Output channels of the squeeze 1×1 convolution.
+    pub squeeze: usize,
+    /// Output channels of the 1×1 expand convolution.
+    pub expand1x1: usize,
+    /// Output channels of the 3×3 expand convolution.
+    pub expand3x3: usize,
+}
+
+impl FireSpec {
+    /// Output channels: the two expand branches concatenated.
+    pub fn out_channels(&self) -> usize {
+        self.expand1x1 + self.expand3x3
+    }
+}
+
+/// A Fire module. Field names match torchvision's so that weights map one to one.
+#[derive(Module, Debug)]
+pub struct Fire {
+    /// 1×1 squeeze convolution.
+    pub squeeze: Conv2d,
+    /// 1×1 expand convolution.
+    pub expand1x1: Conv2d,
+    /// 3×3 expand convolution, padding 1.
+    pub expand3x3: Conv2d,
+}
+
+pub(crate) fn conv(
+    rng: &mut ChaCha8Rng,
+    channels: [usize; 2],
+    kernel: usize,
+    stride: usize,
+    padding: usize,
+    device: &Device,
+) -> Conv2d {
+    let mut c = Conv2dConfig::new(channels, [kernel, kernel])
+        .with_stride([stride, stride])
+        .with_padding(PaddingConfig2d::Explicit(
+            padding, padding, padding, padding,
+        ))
+        .with_initializer(Initializer::Zeros)
+        .init(device);
+    c.weight = init::he_uniform(
+        rng,
+        [channels[1], channels[0], kernel, kernel],
+        channels[0] * kernel * kernel,
+        device,
+    );
+    c.bias = Some(init::zeros(channels[1], device));
+    c
+}
+
+impl Fire {
+    /// A Fire module with seeded He-uniform weights and zero biases.
+    pub fn new(spec: FireSpec, rng: &mut ChaCha8Rng, device: &Device) -> Self {
+        Fire {
+            squeeze: conv(rng, [spec.inplanes, spec.squeeze], 1, 1, 0, device),
+            expand1x1: conv(rng, [spec.squeeze, spec.expand1x1], 1, 1, 0, device),
+            expand3x3: conv(rng, [spec.squeeze, spec.expand3x3], 3, 1, 1, device),
+        }
+    }
+
+    /// `[N, inplanes, H, W]` → `[N, expand1x1 + expand3x3, H, W]`.
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let s = relu(self.squeeze.forward(x));
+        let a = relu(self.expand1x1.forward(s.clone()));
+        let b = relu(self.expand3x3.forward(s));
+        Tensor::cat(vec![a, b], 1)
+    }
+}

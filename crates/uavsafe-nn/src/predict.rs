@@ -1,0 +1,59 @@
+//! Inference for evaluation: boxes and presence probabilities for a batch of samples.
+
+use burn::module::Module;
+use burn::tensor::Device;
+
+use crate::error::{NnError, Result};
+use crate::model::Model;
+use crate::sample::TrainSample;
+use crate::train::{input_tensor, stack};
+
+/// The model's answer for one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prediction {
+    /// (x1, y1, x2, y2) in [0, 1].
+    pub bbox: [f32; 4],
+    /// Probability that a person is present (softmax of the presence head).
+    pub presence: f32,
+}
+
+/// Predictions for `samples`, run as one batch on the model's device (the model is put in
+/// inference mode first, so an autodiff model builds no graph).
+pub fn predict(model: &Model, samples: &[TrainSample]) -> Result<Vec<Prediction>> {
+    if samples.is_empty() {
+        return Ok(Vec::new());
+    }
+    let cfg = model.config();
+    for (i, s) in samples.iter().enumerate() {
+        s.check(i, cfg.height, cfg.width)?;
+    }
+    let m = model.valid();
+    let device = m.devices().into_iter().next().unwrap_or_else(Device::flex);
+    let x = input_tensor(
+        stack(samples),
+        samples.len(),
+        cfg.height,
+        cfg.width,
+        &device,
+    );
+    let (boxes, presence) = m.infer(x);
+    let tensor_err = |e| NnError::Tensor(format!("{e:?}"));
+    let boxes: Vec<f32> = boxes
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec()
+        .map_err(tensor_err)?;
+    let presence: Vec<f32> = presence
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec()
+        .map_err(tensor_err)?;
+    Ok(boxes
+        .chunks(4)
+        .zip(presence)
+        .map(|(b, p)| Prediction {
+            bbox: [b[0], b[1], b[2], b[3]],
+            presence: p,
+        })
+        .collect())
+}

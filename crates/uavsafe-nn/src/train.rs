@@ -1,0 +1,414 @@
+//! The two-phase training loop (paper §IV-C): phase 1 trains backbone + highway + box head with
+//! berHu on present frames, phase 2 the presence head alone with cross-entropy, everything else
+//! frozen. Adam (explicit eps), one checkpoint per epoch, `losses.csv`, resumable.
+//!
+//! Determinism: weights come from the config's seed; the data order and the modality-dropout draws
+//! of an epoch are pure functions of (seed, phase, epoch), so a run resumed from a checkpoint takes
+//! exactly the steps an unbroken run takes.
+//!
+//! Phase 1 iterates over the present frames only (absent frames carry no box loss), in batches of
+//! `batch_size` present frames; phase 2 over all frames.
+
+use std::fs::{self, OpenOptions};
+use std::io::Write;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::activation::sigmoid;
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+
+use crate::berhu::{berhu, presence_cross_entropy};
+use crate::checkpoint::{self, EpochLoss, FORMAT_VERSION, TrainState};
+use crate::config::{Phase, TrainConfig};
+use crate::dropout;
+use crate::error::{NnError, Result};
+use crate::model::{INPUT_CHANNELS, Model};
+use crate::sample::{SampleSource, TrainSample, fetch};
+
+/// What the progress callback is told.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Progress {
+    /// A batch is done.
+    Batch {
+        /// Phase.
+        phase: Phase,
+        /// Epoch within the phase, 0-based.
+        epoch: usize,
+        /// Epochs of the phase.
+        epochs: usize,
+        /// Batches done in this epoch.
+        batch: usize,
+        /// Batches in this epoch.
+        batches: usize,
+        /// This batch's loss.
+        loss: f64,
+    },
+    /// An epoch is done and checkpointed. Returning `ControlFlow::Break` stops the run here.
+    Epoch(EpochLoss),
+}
+
+/// The outcome of [`train`] or [`resume`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainReport {
+    /// The run folder.
+    pub out_dir: PathBuf,
+    /// `OUT/model` when both phases finished; `None` if the callback stopped the run.
+    pub model_dir: Option<PathBuf>,
+    /// The newest checkpoint.
+    pub checkpoint: Option<PathBuf>,
+    /// Every completed epoch of the run (including those before a resume).
+    pub history: Vec<EpochLoss>,
+}
+
+/// The progress callback.
+pub type ProgressFn<'a> = &'a mut dyn FnMut(&Progress) -> ControlFlow<()>;
+
+const ORDER_STREAM: u64 = 1;
+const DROPOUT_STREAM: u64 = 2;
+
+/// The RNG of one purpose in one epoch: a pure function of (seed, phase, epoch, purpose).
+pub fn epoch_rng(seed: u64, phase: Phase, epoch: usize, purpose: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream((purpose << 56) | ((phase.index() as u64) << 48) | epoch as u64);
+    rng
+}
+
+/// The Adam of the paper with the config's lr-independent settings (eps explicit).
+pub fn optimizer(config: &TrainConfig) -> ModuleOptimizer {
+    AdamConfig::new().with_epsilon(config.adam_epsilon).init()
+}
+
+fn scalar(t: Tensor<1>) -> Result<f64> {
+    let v = t
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec::<f32>()
+        .map_err(|e| NnError::Tensor(format!("{e:?}")))?;
+    Ok(v[0] as f64)
+}
+
+/// Stacks samples into a `[N, 6, H, W]` buffer.
+pub(crate) fn stack(samples: &[TrainSample]) -> Vec<f32> {
+    let mut v = Vec::with_capacity(samples.iter().map(|s| s.tensor.len()).sum());
+    for s in samples {
+        v.extend_from_slice(&s.tensor);
+    }
+    v
+}
+
+pub(crate) fn input_tensor(
+    buf: Vec<f32>,
+    n: usize,
+    h: usize,
+    w: usize,
+    device: &Device,
+) -> Tensor<4> {
+    Tensor::from_data(TensorData::new(buf, [n, INPUT_CHANNELS, h, w]), device)
+}
+
+fn box_tensor(samples: &[TrainSample], device: &Device) -> Tensor<2> {
+    let v: Vec<f32> = samples.iter().flat_map(|s| s.bbox).collect();
+    Tensor::from_data(TensorData::new(v, [samples.len(), 4]), device)
+}
+
+/// One phase-1 loss: berHu of the box head on (present) `samples`.
+fn box_loss(model: &Model, x: Tensor<4>, samples: &[TrainSample]) -> Tensor<1> {
+    let device = x.device();
+    let pred = sigmoid(model.box_head.forward(model.features(x)));
+    berhu(pred, box_tensor(samples, &device))
+}
+
+/// One phase-2 loss: cross-entropy of the presence head.
+fn presence_loss(model: &Model, x: Tensor<4>, samples: &[TrainSample]) -> Tensor<1> {
+    let present: Vec<bool> = samples.iter().map(|s| s.present).collect();
+    presence_cross_entropy(model.presence_head.forward(model.features(x)), &present)
+}
+
+struct Run<'a, S: SampleSource> {
+    config: &'a TrainConfig,
+    train: &'a S,
+    val: Option<&'a S>,
+    out: &'a Path,
+    device: Device,
+    revision: String,
+    history: Vec<EpochLoss>,
+    present_train: Option<Vec<usize>>,
+}
+
+fn present_indices<S: SampleSource>(source: &S) -> Result<Vec<usize>> {
+    let mut out = Vec::new();
+    for i in 0..source.len() {
+        let (present, _) = source.label(i).map_err(|e| NnError::Source {
+            index: i,
+            source: Box::new(e),
+        })?;
+        if present {
+            out.push(i);
+        }
+    }
+    Ok(out)
+}
+
+impl<S: SampleSource> Run<'_, S> {
+    fn indices(&mut self, phase: Phase) -> Result<Vec<usize>> {
+        match phase {
+            Phase::Box => {
+                if self.present_train.is_none() {
+                    self.present_train = Some(present_indices(self.train)?);
+                }
+                Ok(self.present_train.clone().unwrap_or_default())
+            }
+            Phase::Presence => Ok((0..self.train.len()).collect()),
+        }
+    }
+
+    fn load(&self, source: &S, idx: &[usize]) -> Result<Vec<TrainSample>> {
+        let (h, w) = (self.config.model.height, self.config.model.width);
+        idx.iter().map(|&i| fetch(source, i, h, w)).collect()
+    }
+
+    /// Mean validation loss of `phase` (no dropout), weighted by batch size.
+    fn validate(&self, model: &Model, phase: Phase) -> Result<Option<f32>> {
+        let Some(val) = self.val else { return Ok(None) };
+        let idx = match phase {
+            Phase::Box => present_indices(val)?,
+            Phase::Presence => (0..val.len()).collect(),
+        };
+        if idx.is_empty() {
+            return Ok(None);
+        }
+        let plain = self.device.clone().without_autodiff();
+        let m = model.valid();
+        let (h, w) = (self.config.model.height, self.config.model.width);
+        let (mut sum, mut n) = (0.0, 0usize);
+        for chunk in idx.chunks(self.config.batch_size) {
+            let samples = self.load(val, chunk)?;
+            let x = input_tensor(stack(&samples), samples.len(), h, w, &plain);
+            let l = match phase {
+                Phase::Box => box_loss(&m, x, &samples),
+                Phase::Presence => presence_loss(&m, x, &samples),
+            };
+            sum += scalar(l)? * samples.len() as f64;
+            n += samples.len();
+        }
+        Ok(Some((sum / n as f64) as f32))
+    }
+
+    fn write_losses_csv(&self) -> Result<()> {
+        let p = self.out.join("losses.csv");
+        let mut text = String::from("phase,epoch,train_loss,val_loss,steps\n");
+        for e in &self.history {
+            text.push_str(&csv_row(e));
+        }
+        fs::write(&p, text).map_err(|e| NnError::io(&p, e))
+    }
+
+    fn append_loss(&self, e: &EpochLoss) -> Result<()> {
+        let p = self.out.join("losses.csv");
+        let mut f = OpenOptions::new()
+            .append(true)
+            .open(&p)
+            .map_err(|err| NnError::io(&p, err))?;
+        f.write_all(csv_row(e).as_bytes())
+            .map_err(|err| NnError::io(&p, err))
+    }
+
+    /// Runs from (`phase`, `start_epoch`) to the end, with `resumed` optimizer state for that phase.
+    fn run(
+        mut self,
+        mut model: Model,
+        mut phase: Phase,
+        mut start_epoch: usize,
+        mut resumed: Option<ModuleOptimizer>,
+        progress: ProgressFn,
+    ) -> Result<TrainReport> {
+        let cfg = self.config;
+        let (h, w) = (cfg.model.height, cfg.model.width);
+        let mut last_ckpt = checkpoint::latest(self.out)?;
+        loop {
+            if phase == Phase::Presence {
+                model = model.freeze_for_presence();
+            }
+            let mut optim = resumed.take().unwrap_or_else(|| optimizer(cfg));
+            let epochs = cfg.epochs(phase);
+            let schedule = cfg.curriculum.schedule(phase == Phase::Presence, epochs);
+            for epoch in start_epoch..epochs {
+                let mut order = self.indices(phase)?;
+                order.shuffle(&mut epoch_rng(cfg.seed, phase, epoch, ORDER_STREAM));
+                let mut drop_rng = epoch_rng(cfg.seed, phase, epoch, DROPOUT_STREAM);
+                let p = schedule.probabilities(epoch);
+                let batches = order.len().div_ceil(cfg.batch_size);
+                let (mut sum, mut n, mut steps) = (0.0, 0usize, 0usize);
+                for (b, chunk) in order.chunks(cfg.batch_size).enumerate() {
+                    let samples = self.load(self.train, chunk)?;
+                    let mut buf = stack(&samples);
+                    dropout::apply(&mut buf, h * w, p, &mut drop_rng);
+                    let x = input_tensor(buf, samples.len(), h, w, &self.device);
+                    let loss = match phase {
+                        Phase::Box => box_loss(&model, x, &samples),
+                        Phase::Presence => presence_loss(&model, x, &samples),
+                    };
+                    let value = scalar(loss.clone())?;
+                    let grads = GradientsParams::from_grads(loss.backward(), &model);
+                    model = optim.step(cfg.learning_rate, model, grads);
+                    steps += 1;
+                    sum += value * samples.len() as f64;
+                    n += samples.len();
+                    let _ = progress(&Progress::Batch {
+                        phase,
+                        epoch,
+                        epochs,
+                        batch: b + 1,
+                        batches,
+                        loss: value,
+                    });
+                }
+                let e = EpochLoss {
+                    phase,
+                    epoch,
+                    train_loss: if n > 0 {
+                        (sum / n as f64) as f32
+                    } else {
+                        f32::NAN
+                    },
+                    val_loss: self.validate(&model, phase)?,
+                    steps,
+                };
+                self.history.push(e.clone());
+                let state = self.state(phase, epoch + 1);
+                last_ckpt = Some(checkpoint::save(self.out, &model, &optim, &state)?);
+                self.append_loss(&e)?;
+                if progress(&Progress::Epoch(e)).is_break() {
+                    return Ok(TrainReport {
+                        out_dir: self.out.to_path_buf(),
+                        model_dir: None,
+                        checkpoint: last_ckpt,
+                        history: self.history,
+                    });
+                }
+            }
+            match phase {
+                Phase::Box => {
+                    phase = Phase::Presence;
+                    start_epoch = 0;
+                }
+                Phase::Presence => break,
+            }
+        }
+        let dir = self.out.join("model");
+        let state = self.state(Phase::Presence, cfg.epochs_presence);
+        checkpoint::write_dir(&dir, &model, None, &state)?;
+        Ok(TrainReport {
+            out_dir: self.out.to_path_buf(),
+            model_dir: Some(dir),
+            checkpoint: last_ckpt,
+            history: self.history,
+        })
+    }
+
+    fn state(&self, phase: Phase, epochs_done: usize) -> TrainState {
+        TrainState {
+            format_version: FORMAT_VERSION,
+            config: self.config.clone(),
+            seed: self.config.seed,
+            phase,
+            epochs_done,
+            revision: self.revision.clone(),
+            history: self.history.clone(),
+        }
+    }
+}
+
+fn csv_row(e: &EpochLoss) -> String {
+    let phase = match e.phase {
+        Phase::Box => "box",
+        Phase::Presence => "presence",
+    };
+    let val = e.val_loss.map_or(String::new(), |v| format!("{v}"));
+    format!("{phase},{},{},{val},{}\n", e.epoch, e.train_loss, e.steps)
+}
+
+/// Trains a new run into `out_dir` (created; it must not hold a run already: see [`resume`]).
+/// `revision` (the program's source revision) is stored in every checkpoint.
+pub fn train<S: SampleSource>(
+    config: &TrainConfig,
+    train: &S,
+    val: Option<&S>,
+    out_dir: &Path,
+    revision: &str,
+    progress: ProgressFn,
+) -> Result<TrainReport> {
+    config.validate()?;
+    if checkpoint::latest(out_dir)?.is_some() {
+        return Err(NnError::Store {
+            path: out_dir.to_path_buf(),
+            message: "already holds a run (checkpoints/latest); resume it or pick another folder"
+                .into(),
+        });
+    }
+    fs::create_dir_all(out_dir).map_err(|e| NnError::io(out_dir, e))?;
+    let cpath = out_dir.join("config.toml");
+    fs::write(&cpath, config.to_toml()).map_err(|e| NnError::io(&cpath, e))?;
+    let device = config.backend.device()?.autodiff();
+    let model = config.model.init(config.seed, &device)?;
+    let run = Run {
+        config,
+        train,
+        val,
+        out: out_dir,
+        device,
+        revision: revision.to_string(),
+        history: Vec::new(),
+        present_train: None,
+    };
+    run.write_losses_csv()?;
+    run.run(model, Phase::Box, 0, None, progress)
+}
+
+/// Continues the run in `out_dir` from its latest checkpoint, to the same result an unbroken run
+/// gives (same sources required).
+pub fn resume<S: SampleSource>(
+    out_dir: &Path,
+    train: &S,
+    val: Option<&S>,
+    progress: ProgressFn,
+) -> Result<TrainReport> {
+    let dir = checkpoint::latest(out_dir)?.ok_or_else(|| NnError::Store {
+        path: out_dir.to_path_buf(),
+        message: "no checkpoint to resume (checkpoints/latest missing)".into(),
+    })?;
+    let state = checkpoint::read_state(&dir.join(checkpoint::STATE_FILE))?;
+    let config = &state.config;
+    let device = config.backend.device()?.autodiff();
+    let model = checkpoint::load_weights(&dir, config, &device)?;
+    let (phase, start, optim) = match state.phase {
+        Phase::Box if state.epochs_done < config.epochs_box => (
+            Phase::Box,
+            state.epochs_done,
+            Some(checkpoint::load_optimizer(&dir, optimizer(config))?),
+        ),
+        Phase::Box => (Phase::Presence, 0, None),
+        Phase::Presence => (
+            Phase::Presence,
+            state.epochs_done,
+            Some(checkpoint::load_optimizer(&dir, optimizer(config))?),
+        ),
+    };
+    let run = Run {
+        config,
+        train,
+        val,
+        out: out_dir,
+        device,
+        revision: state.revision.clone(),
+        history: state.history.clone(),
+        present_train: None,
+    };
+    run.write_losses_csv()?;
+    run.run(model, phase, start, optim, progress)
+}

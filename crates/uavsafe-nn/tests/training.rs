@@ -1,0 +1,189 @@
+//! Training end to end on synthetic data: checkpoints, resume, determinism, freezing, learning.
+
+use std::ops::ControlFlow;
+use std::path::Path;
+
+use uavsafe_nn::burn::tensor::Device;
+use uavsafe_nn::{
+    Curriculum, ModelConfig, Phase, Progress, SqueezeNetVersion, SyntheticSource, TrainConfig,
+    Variant, VecSource, heads::HeadConfig, load_model, load_model_with_state, predict, resume,
+    train,
+};
+
+fn tiny(seed: u64) -> TrainConfig {
+    TrainConfig {
+        model: ModelConfig {
+            variant: Variant::CrossFusion,
+            squeezenet: SqueezeNetVersion::V1_1,
+            height: 32,
+            width: 40,
+            head: HeadConfig {
+                reduce_channels: 8,
+                hidden: 16,
+            },
+        },
+        epochs_box: 2,
+        epochs_presence: 1,
+        batch_size: 4,
+        learning_rate: 1e-3,
+        seed,
+        curriculum: Curriculum::Saul,
+        ..TrainConfig::paper(ModelConfig::paper())
+    }
+}
+
+fn quiet(_: &Progress) -> ControlFlow<()> {
+    ControlFlow::Continue(())
+}
+
+fn weights(dir: &Path) -> Vec<(String, Vec<f32>)> {
+    load_model(dir, &Device::flex()).unwrap().parameters()
+}
+
+#[test]
+fn resumed_run_equals_unbroken_run_bit_for_bit() {
+    let data = SyntheticSource::new(12, 32, 40, 1);
+    let cfg = tiny(7);
+    let a = tempfile::tempdir().unwrap();
+    let full = train(&cfg, &data, Some(&data), a.path(), "rev-a", &mut quiet).unwrap();
+    assert_eq!(full.history.len(), 3);
+
+    // Stop after the first epoch (mid phase 1, with Adam state to carry), then resume.
+    let b = tempfile::tempdir().unwrap();
+    let mut seen = 0;
+    let mut stop_after_one = |p: &Progress| {
+        if let Progress::Epoch(_) = p {
+            seen += 1;
+            return ControlFlow::Break(());
+        }
+        ControlFlow::Continue(())
+    };
+    let part = train(
+        &cfg,
+        &data,
+        Some(&data),
+        b.path(),
+        "rev-a",
+        &mut stop_after_one,
+    )
+    .unwrap();
+    assert_eq!(seen, 1);
+    assert!(part.model_dir.is_none());
+    assert_eq!(
+        part.checkpoint.as_deref(),
+        Some(b.path().join("checkpoints/box-0001").as_path())
+    );
+    let rest = resume(b.path(), &data, Some(&data), &mut quiet).unwrap();
+    assert_eq!(rest.history, full.history);
+    assert_eq!(weights(b.path()), weights(a.path()));
+    let csv_a = std::fs::read_to_string(a.path().join("losses.csv")).unwrap();
+    let csv_b = std::fs::read_to_string(b.path().join("losses.csv")).unwrap();
+    assert_eq!(csv_a, csv_b);
+    assert_eq!(csv_a.lines().count(), 4, "{csv_a}");
+    assert!(csv_a.lines().nth(3).unwrap().starts_with("presence,0,"));
+}
+
+#[test]
+fn same_seed_same_weights_other_seed_other_weights() {
+    let data = SyntheticSource::new(8, 32, 40, 2);
+    let mut cfg = tiny(3);
+    cfg.epochs_box = 1;
+    cfg.epochs_presence = 0;
+    let dirs: Vec<_> = (0..3).map(|_| tempfile::tempdir().unwrap()).collect();
+    train(&cfg, &data, None, dirs[0].path(), "r", &mut quiet).unwrap();
+    train(&cfg, &data, None, dirs[1].path(), "r", &mut quiet).unwrap();
+    cfg.seed = 4;
+    train(&cfg, &data, None, dirs[2].path(), "r", &mut quiet).unwrap();
+    let w: Vec<_> = dirs.iter().map(|d| weights(d.path())).collect();
+    assert_eq!(w[0], w[1]);
+    assert_ne!(w[0], w[2]);
+}
+
+#[test]
+fn phase_two_changes_only_the_presence_head() {
+    let data = SyntheticSource::new(8, 32, 40, 3);
+    let cfg = tiny(5);
+    let dir = tempfile::tempdir().unwrap();
+    let mut stop_at_phase_end = |p: &Progress| match p {
+        Progress::Epoch(e) if e.phase == Phase::Box && e.epoch == 1 => ControlFlow::Break(()),
+        _ => ControlFlow::Continue(()),
+    };
+    train(&cfg, &data, None, dir.path(), "r", &mut stop_at_phase_end).unwrap();
+    let after_box = weights(&dir.path().join("checkpoints/box-0002"));
+    let report = resume(dir.path(), &data, None, &mut quiet).unwrap();
+    assert_eq!(report.history.last().unwrap().phase, Phase::Presence);
+    assert!(report.history.last().unwrap().steps > 0);
+    let after_presence = weights(report.model_dir.as_deref().unwrap());
+    assert_eq!(after_box.len(), after_presence.len());
+    let mut presence_changed = false;
+    for ((name, a), (name2, b)) in after_box.iter().zip(&after_presence) {
+        assert_eq!(name, name2);
+        if name.starts_with("presence_head") {
+            presence_changed |= a != b;
+        } else {
+            assert_eq!(a, b, "{name} changed in phase 2");
+        }
+    }
+    assert!(presence_changed, "phase 2 did not train the presence head");
+}
+
+#[test]
+fn checkpoint_records_the_run_and_refuses_to_overwrite() {
+    let data = SyntheticSource::new(8, 32, 40, 4);
+    let mut cfg = tiny(9);
+    cfg.epochs_box = 1;
+    cfg.epochs_presence = 1;
+    let dir = tempfile::tempdir().unwrap();
+    let report = train(&cfg, &data, None, dir.path(), "abc123", &mut quiet).unwrap();
+    let (model, state) = load_model_with_state(dir.path(), &Device::flex()).unwrap();
+    assert_eq!(state.revision, "abc123");
+    assert_eq!(state.seed, 9);
+    assert_eq!(state.config, cfg);
+    assert_eq!((state.phase, state.epochs_done), (Phase::Presence, 1));
+    assert_eq!(state.history, report.history);
+    let ckpt = report.checkpoint.unwrap();
+    assert!(ckpt.join("optimizer.bpk").exists());
+    // Only the newest checkpoint is kept, and no temporary is left behind.
+    let names: Vec<_> = std::fs::read_dir(dir.path().join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+    assert!(names.contains(&"presence-0001".to_string()) && names.contains(&"latest".to_string()));
+    let preds = predict(&model, &[data.sample(0), data.sample(1)]).unwrap();
+    assert_eq!(preds.len(), 2);
+    assert!(preds.iter().all(
+        |p| (0.0..=1.0).contains(&p.presence) && p.bbox.iter().all(|v| (0.0..=1.0).contains(v))
+    ));
+
+    let err = train(&cfg, &data, None, dir.path(), "abc123", &mut quiet)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("already holds a run"), "{err}");
+    std::fs::write(ckpt.join("state.json"), "{ not json").unwrap();
+    let err = resume(dir.path(), &data, None, &mut quiet)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("state.json") && err.contains("line 1"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_samples_are_reported_with_their_index() {
+    let mut samples: Vec<_> = (0..4)
+        .map(|i| SyntheticSource::new(4, 32, 40, 5).sample(i))
+        .collect();
+    samples[2].tensor.truncate(100);
+    samples[2].present = true;
+    let src = VecSource(samples);
+    let dir = tempfile::tempdir().unwrap();
+    let err = train(&tiny(1), &src, None, dir.path(), "r", &mut quiet)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("sample 2") && err.contains("100 values"),
+        "{err}"
+    );
+}

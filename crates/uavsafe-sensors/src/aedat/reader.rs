@@ -1,0 +1,565 @@
+//! Streaming AEDAT 4.0 reader: header, then one packet in memory at a time.
+
+use std::fs::File;
+use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::path::Path;
+
+use super::compression::{MAX_PACKET_BYTES, decompress};
+use super::schema::{
+    self, EventPacket, FileDataTable, FrameTable, ImuPacket, IoHeader, TriggerPacket,
+};
+use super::{AedatError, Compression, MAGIC, Packet, StreamInfo, StreamKind, info};
+use crate::types::{Event, Frame, Imu, PixelFormat, Trigger};
+
+/// The largest IOHeader accepted (the info node XML of a few streams is a few KiB).
+const MAX_HEADER_BYTES: u64 = 16 << 20;
+
+/// Streaming reader of an AEDAT 4.0 file; iterate it for packets.
+///
+/// Reading stops at the file data table (when the header gives its position) or at the end of
+/// the input. After a framing error (truncation, bad packet size) the iterator ends; after an
+/// error inside one packet (a flatbuffer that does not verify, a bad field) it goes on with the next.
+pub struct AedatReader<R> {
+    inner: R,
+    name: String,
+    pos: u64,
+    compression: Compression,
+    data_table_position: Option<u64>,
+    streams: Vec<StreamInfo>,
+    raw: Vec<u8>,
+    buf: Vec<u8>,
+    finished: bool,
+}
+
+impl AedatReader<BufReader<File>> {
+    /// Opens a file.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self, AedatError> {
+        let path = path.as_ref();
+        let name = path.display().to_string();
+        let f = File::open(path).map_err(|e| AedatError::io(&name, 0, e))?;
+        AedatReader::from_reader(BufReader::with_capacity(1 << 16, f), name)
+    }
+}
+
+/// Reads up to `n` bytes into `buf` (cleared); allocation grows with the bytes actually read.
+fn read_up_to<R: Read>(r: &mut R, n: u64, buf: &mut Vec<u8>) -> std::io::Result<usize> {
+    buf.clear();
+    r.by_ref().take(n).read_to_end(buf)
+}
+
+impl<R: Read> AedatReader<R> {
+    /// Reads the magic line and the IOHeader from `reader`; `name` is used in error messages.
+    pub fn from_reader(mut reader: R, name: impl Into<String>) -> Result<Self, AedatError> {
+        let name = name.into();
+        let mut buf = Vec::new();
+        let got = read_up_to(&mut reader, MAGIC.len() as u64, &mut buf)
+            .map_err(|e| AedatError::io(&name, 0, e))?;
+        if got < MAGIC.len() || buf[..] != MAGIC[..] {
+            return Err(AedatError::format(
+                &name,
+                0,
+                format!(
+                    "the AEDAT 4.0 magic \"#!AER-DAT4.0\\r\\n\", found {:?}",
+                    String::from_utf8_lossy(&buf)
+                ),
+            ));
+        }
+        let hpos = MAGIC.len() as u64;
+        let mut size = [0u8; 4];
+        let got =
+            read_up_to(&mut reader, 4, &mut buf).map_err(|e| AedatError::io(&name, hpos, e))?;
+        if got < 4 {
+            return Err(AedatError::format(
+                &name,
+                hpos,
+                "a 4-byte IOHeader size, the file ends",
+            ));
+        }
+        size.copy_from_slice(&buf);
+        let hsize = u32::from_le_bytes(size) as u64;
+        if !(8..=MAX_HEADER_BYTES).contains(&hsize) {
+            return Err(AedatError::format(
+                &name,
+                hpos,
+                format!("an IOHeader size of 8..={MAX_HEADER_BYTES} bytes, found {hsize}"),
+            ));
+        }
+        let mut hbuf = size.to_vec();
+        let got = reader
+            .by_ref()
+            .take(hsize)
+            .read_to_end(&mut hbuf)
+            .map_err(|e| AedatError::io(&name, hpos, e))?;
+        if (got as u64) < hsize {
+            return Err(AedatError::format(
+                &name,
+                hpos,
+                format!("an IOHeader of {hsize} bytes, the file ends after {got}"),
+            ));
+        }
+        if !flatbuffers::buffer_has_identifier(&hbuf, "IOHE", true) {
+            return Err(AedatError::format(
+                &name,
+                hpos,
+                "an IOHeader flatbuffer with identifier IOHE",
+            ));
+        }
+        let header =
+            schema::verified::<IoHeader>(&hbuf).map_err(|source| AedatError::Flatbuffer {
+                file: name.clone(),
+                offset: hpos,
+                what: "IOHeader".into(),
+                source: Box::new(source),
+            })?;
+        let code = header.compression();
+        let compression = Compression::from_code(code).ok_or_else(|| {
+            AedatError::format(
+                &name,
+                hpos,
+                format!("an IOHeader compression of 0..=4 (NONE, LZ4, LZ4_HIGH, ZSTD, ZSTD_HIGH), found {code}"),
+            )
+        })?;
+        let data_start = hpos + 4 + hsize;
+        let dtp = header.data_table_position();
+        let data_table_position = if dtp < 0 {
+            None
+        } else if (dtp as u64) < data_start {
+            return Err(AedatError::format(
+                &name,
+                hpos,
+                format!(
+                    "a dataTablePosition of -1 or at least {data_start} (the end of the header), found {dtp}"
+                ),
+            ));
+        } else {
+            Some(dtp as u64)
+        };
+        let xml = header.info_node().ok_or_else(|| {
+            AedatError::format(&name, hpos, "an IOHeader with an infoNode string")
+        })?;
+        let streams = info::parse(xml, &name, hpos)?;
+        Ok(AedatReader {
+            inner: reader,
+            name,
+            pos: data_start,
+            compression,
+            data_table_position,
+            streams,
+            raw: Vec::new(),
+            buf: Vec::new(),
+            finished: false,
+        })
+    }
+
+    /// The streams the header describes.
+    pub fn streams(&self) -> &[StreamInfo] {
+        &self.streams
+    }
+
+    /// The compression of the packets.
+    pub fn compression(&self) -> Compression {
+        self.compression
+    }
+
+    /// Byte offset of the file data table, if the header gives one.
+    pub fn data_table_position(&self) -> Option<u64> {
+        self.data_table_position
+    }
+
+    /// The name used in error messages.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn fail(&mut self, offset: u64, expected: String) -> Option<Result<Packet, AedatError>> {
+        self.finished = true;
+        Some(Err(AedatError::format(&self.name, offset, expected)))
+    }
+
+    fn next_packet(&mut self) -> Option<Result<Packet, AedatError>> {
+        if self.finished {
+            return None;
+        }
+        let at = self.pos;
+        if let Some(dtp) = self.data_table_position {
+            if at == dtp {
+                self.finished = true;
+                return None;
+            }
+            if at > dtp {
+                return self.fail(
+                    at,
+                    format!("packets to end exactly at the file data table (byte {dtp})"),
+                );
+            }
+        }
+        let got = match read_up_to(&mut self.inner, 8, &mut self.raw) {
+            Ok(g) => g,
+            Err(e) => {
+                self.finished = true;
+                return Some(Err(AedatError::io(&self.name, at, e)));
+            }
+        };
+        if got == 0 {
+            if let Some(dtp) = self.data_table_position {
+                return self.fail(
+                    at,
+                    format!(
+                        "a packet header; the file ends before the file data table at byte {dtp}"
+                    ),
+                );
+            }
+            self.finished = true;
+            return None;
+        }
+        if got < 8 {
+            return self.fail(
+                at,
+                format!(
+                    "an 8-byte packet header (stream id, size), the file ends after {got} bytes"
+                ),
+            );
+        }
+        let stream = i32::from_le_bytes([self.raw[0], self.raw[1], self.raw[2], self.raw[3]]);
+        let size = i32::from_le_bytes([self.raw[4], self.raw[5], self.raw[6], self.raw[7]]);
+        if size <= 0 || size as u64 > MAX_PACKET_BYTES {
+            return self.fail(
+                at + 4,
+                format!("a packet size of 1..={MAX_PACKET_BYTES} bytes, found {size}"),
+            );
+        }
+        let payload_at = at + 8;
+        if let Some(dtp) = self.data_table_position
+            && payload_at + size as u64 > dtp
+        {
+            return self.fail(
+                at + 4,
+                format!(
+                    "a packet that ends before the file data table at byte {dtp}; its size {size} reaches byte {}",
+                    payload_at + size as u64
+                ),
+            );
+        }
+        let got = match read_up_to(&mut self.inner, size as u64, &mut self.raw) {
+            Ok(g) => g,
+            Err(e) => {
+                self.finished = true;
+                return Some(Err(AedatError::io(&self.name, payload_at, e)));
+            }
+        };
+        if got < size as usize {
+            return self.fail(
+                payload_at,
+                format!(
+                    "a packet payload of {size} bytes (stream {stream}), the file ends after {got}"
+                ),
+            );
+        }
+        self.pos = payload_at + size as u64;
+        Some(self.decode(stream, payload_at))
+    }
+
+    fn decode(&mut self, stream: i32, at: u64) -> Result<Packet, AedatError> {
+        let name = self.name.as_str();
+        let info = self
+            .streams
+            .iter()
+            .find(|s| s.id == stream)
+            .ok_or_else(|| {
+                AedatError::format(
+                    name,
+                    at - 8,
+                    format!(
+                        "a stream id declared in the header ({:?}), found {stream}",
+                        self.streams.iter().map(|s| s.id).collect::<Vec<_>>()
+                    ),
+                )
+            })?;
+        decompress(self.compression, &self.raw, &mut self.buf, name, at)?;
+        let buf = &self.buf[..];
+        let ident = info.type_identifier.as_str();
+        if buf.len() < 8 {
+            return Err(AedatError::format(
+                name,
+                at,
+                format!(
+                    "a size-prefixed {ident} flatbuffer, found only {} bytes",
+                    buf.len()
+                ),
+            ));
+        }
+        let prefix = u32::from_le_bytes([buf[0], buf[1], buf[2], buf[3]]) as usize;
+        if prefix + 4 > buf.len() {
+            return Err(AedatError::format(
+                name,
+                at,
+                format!(
+                    "a flatbuffer size prefix of at most {} (the decompressed packet), found {prefix}",
+                    buf.len() - 4
+                ),
+            ));
+        }
+        let buf = &buf[..prefix + 4];
+        if ident.len() == 4 && buf.get(8..12) != Some(ident.as_bytes()) {
+            return Err(AedatError::format(
+                name,
+                at,
+                format!(
+                    "a packet with file identifier {ident} (stream {stream}), found {:?}",
+                    String::from_utf8_lossy(buf.get(8..12).unwrap_or(&[]))
+                ),
+            ));
+        }
+        let fb_err = |source: flatbuffers::InvalidFlatbuffer| AedatError::Flatbuffer {
+            file: name.to_string(),
+            offset: at,
+            what: format!("{ident} packet"),
+            source: Box::new(source),
+        };
+        match info.kind {
+            StreamKind::Events => {
+                let p = schema::verified::<EventPacket>(buf).map_err(fb_err)?;
+                let (bytes, n) = p.elements();
+                let mut events = Vec::new();
+                let (neg, max_x, max_y) = decode_events(bytes, n, &mut events);
+                if neg < 0 {
+                    return Err(AedatError::format(
+                        name,
+                        at,
+                        "events with non-negative x and y",
+                    ));
+                }
+                if let Some((w, h)) = info.size
+                    && !events.is_empty()
+                    && (max_x >= w || max_y >= h)
+                {
+                    return Err(AedatError::format(
+                        name,
+                        at,
+                        format!(
+                            "events inside the stream's {w}x{h} pixels, found x up to {max_x}, y up to {max_y}"
+                        ),
+                    ));
+                }
+                Ok(Packet::Events { stream, events })
+            }
+            StreamKind::Frames => {
+                let f = schema::verified::<FrameTable>(buf).map_err(fb_err)?;
+                let format = match f.format() {
+                    0 => PixelFormat::Gray,
+                    16 => PixelFormat::Bgr,
+                    24 => PixelFormat::Bgra,
+                    other => {
+                        return Err(AedatError::format(
+                            name,
+                            at,
+                            format!(
+                                "a frame format of 0 (GRAY), 16 (BGR) or 24 (BGRA), found {other}"
+                            ),
+                        ));
+                    }
+                };
+                let (w, h) = (f.size_x(), f.size_y());
+                if w < 0 || h < 0 {
+                    return Err(AedatError::format(
+                        name,
+                        at,
+                        format!("a non-negative frame size, found {w}x{h}"),
+                    ));
+                }
+                let px = f.pixels();
+                let need = w as usize * h as usize * format.channels();
+                if px.len() != need {
+                    return Err(AedatError::format(
+                        name,
+                        at,
+                        format!(
+                            "{need} pixel bytes for a {w}x{h} {format:?} frame, found {}",
+                            px.len()
+                        ),
+                    ));
+                }
+                Ok(Packet::Frame {
+                    stream,
+                    frame: Frame {
+                        t_us: f.timestamp(),
+                        exposure_begin_us: f.exposure_begin(),
+                        exposure_end_us: f.exposure_end(),
+                        width: w as u16,
+                        height: h as u16,
+                        format,
+                        pixels: px.to_vec(),
+                    },
+                })
+            }
+            StreamKind::Imu => {
+                let p = schema::verified::<ImuPacket>(buf).map_err(fb_err)?;
+                let samples = p
+                    .elements()
+                    .map(|v| {
+                        v.iter()
+                            .map(|s| Imu {
+                                t_us: s.timestamp(),
+                                temperature_c: s.value(1),
+                                accel_g: [s.value(2), s.value(3), s.value(4)],
+                                gyro_dps: [s.value(5), s.value(6), s.value(7)],
+                                mag_ut: [s.value(8), s.value(9), s.value(10)],
+                            })
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                Ok(Packet::Imu { stream, samples })
+            }
+            StreamKind::Triggers => {
+                let p = schema::verified::<TriggerPacket>(buf).map_err(fb_err)?;
+                let triggers = p
+                    .elements()
+                    .map(|v| {
+                        v.iter()
+                            .map(|t| Trigger {
+                                t_us: t.timestamp(),
+                                source: t.source(),
+                            })
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                Ok(Packet::Triggers { stream, triggers })
+            }
+            StreamKind::Other => Ok(Packet::Other {
+                stream,
+                type_identifier: info.type_identifier.clone(),
+                bytes: buf.to_vec(),
+            }),
+        }
+    }
+}
+
+/// Verifies and decodes one decompressed, size-prefixed EVTS flatbuffer into `out` (cleared
+/// first). Coordinates are only checked to be non-negative (there is no stream size here).
+pub fn decode_event_packet(buf: &[u8], out: &mut Vec<Event>) -> Result<(), AedatError> {
+    let fb_err = |source| AedatError::Flatbuffer {
+        file: "<buffer>".into(),
+        offset: 0,
+        what: "EVTS packet".into(),
+        source: Box::new(source),
+    };
+    if buf.get(8..12) != Some(b"EVTS") {
+        return Err(AedatError::format(
+            "<buffer>",
+            0,
+            "a size-prefixed flatbuffer with identifier EVTS",
+        ));
+    }
+    let p = schema::verified::<EventPacket>(buf).map_err(fb_err)?;
+    let (bytes, n) = p.elements();
+    let (neg, _, _) = decode_events(bytes, n, out);
+    if neg < 0 {
+        return Err(AedatError::format(
+            "<buffer>",
+            0,
+            "events with non-negative x and y",
+        ));
+    }
+    Ok(())
+}
+
+/// Decodes `n` raw 16-byte event structs; returns (OR of all x and y, max x, max y) so the caller
+/// can reject negative or out-of-sensor coordinates without a branch per event.
+#[inline]
+fn decode_events(bytes: &[u8], n: usize, out: &mut Vec<Event>) -> (i16, u16, u16) {
+    let (raw, _) = bytes[..n * 16].as_chunks::<16>();
+    out.clear();
+    out.reserve_exact(n);
+    let (mut neg, mut mx, mut my) = (0i16, 0u16, 0u16);
+    out.extend(raw.iter().map(|c| {
+        let [t0, t1, t2, t3, t4, t5, t6, t7, x0, x1, y0, y1, p, ..] = *c;
+        let x = i16::from_le_bytes([x0, x1]);
+        let y = i16::from_le_bytes([y0, y1]);
+        neg |= x | y;
+        mx = mx.max(x as u16);
+        my = my.max(y as u16);
+        Event {
+            t_us: i64::from_le_bytes([t0, t1, t2, t3, t4, t5, t6, t7]),
+            x: x as u16,
+            y: y as u16,
+            on: p != 0,
+        }
+    }));
+    (neg, mx, my)
+}
+
+impl<R: Read> Iterator for AedatReader<R> {
+    type Item = Result<Packet, AedatError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        self.next_packet()
+    }
+}
+
+/// One row of a file data table (FTAB).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct DataTableEntry {
+    /// Byte offset of the packet payload (just past its 8-byte packet header).
+    pub byte_offset: i64,
+    /// Stream id.
+    pub stream: i32,
+    /// Packet payload size in bytes (compressed).
+    pub size: i32,
+    /// Number of elements in the packet (events, samples, triggers; 1 for a frame).
+    pub num_elements: i64,
+    /// Timestamp of the first element, µs.
+    pub t_start: i64,
+    /// Timestamp of the last element, µs.
+    pub t_end: i64,
+}
+
+/// Reads the file data table of a file whose header gives its position (`Ok(None)` when it is -1).
+pub fn read_data_table(path: impl AsRef<Path>) -> Result<Option<Vec<DataTableEntry>>, AedatError> {
+    let path = path.as_ref();
+    let reader = AedatReader::open(path)?;
+    let Some(dtp) = reader.data_table_position else {
+        return Ok(None);
+    };
+    let name = reader.name.clone();
+    let compression = reader.compression;
+    let mut f = reader.inner;
+    f.seek(SeekFrom::Start(dtp))
+        .map_err(|e| AedatError::io(&name, dtp, e))?;
+    let mut raw = Vec::new();
+    read_up_to(&mut f, MAX_PACKET_BYTES + 1, &mut raw)
+        .map_err(|e| AedatError::io(&name, dtp, e))?;
+    let mut buf = Vec::new();
+    decompress(compression, &raw, &mut buf, &name, dtp)?;
+    if buf.len() < 8 || !flatbuffers::buffer_has_identifier(&buf, "FTAB", true) {
+        return Err(AedatError::format(
+            &name,
+            dtp,
+            "a size-prefixed file data table flatbuffer with identifier FTAB",
+        ));
+    }
+    let t = schema::verified::<FileDataTable>(&buf).map_err(|source| AedatError::Flatbuffer {
+        file: name.clone(),
+        offset: dtp,
+        what: "FileDataTable".into(),
+        source: Box::new(source),
+    })?;
+    Ok(Some(
+        t.entries()
+            .map(|v| {
+                v.iter()
+                    .map(|e| {
+                        let (stream, size) = e.packet_info();
+                        DataTableEntry {
+                            byte_offset: e.byte_offset(),
+                            stream,
+                            size,
+                            num_elements: e.num_elements(),
+                            t_start: e.timestamp_start(),
+                            t_end: e.timestamp_end(),
+                        }
+                    })
+                    .collect()
+            })
+            .unwrap_or_default(),
+    ))
+}

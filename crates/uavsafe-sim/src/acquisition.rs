@@ -1,0 +1,442 @@
+//! One simulated acquisition: the drone flies, the person walks, and every sensor samples the same
+//! world on one clock. Images are rendered at a rate chosen from the current image motion (no edge
+//! moves more than about [`SimConfig::max_step_px`] pixels between two renders), feeding the DVS at
+//! every step and the APS exposure (trapezoidal integration over the sub-steps inside it); radar
+//! frames, altimeter readings and IMU samples are computed from the analytic poses at their own times.
+
+use std::time::Instant;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use uavsafe_radar::{Detector, DetectorConfig, RadarParams, synthesize};
+use uavsafe_sensors::camera::{Intrinsics, Mount};
+use uavsafe_sensors::{Event, Trigger};
+
+use crate::altimeter::{Altimeter, AltimeterConfig};
+use crate::aps::{ApsConfig, ApsSensor};
+use crate::condition::Condition;
+use crate::drone::{DronePose, DroneTrajectory, FlightMode};
+use crate::dvs::{DvsConfig, DvsSimulator};
+use crate::error::SimError;
+use crate::imu::{ImuConfig, ImuModel};
+use crate::labels::{FrameLabel, MIN_VISIBLE_PIXELS, visible_box};
+use crate::lens::LensEffects;
+use crate::person::{Capsule, Subject, Walker};
+use crate::radar_scene::{RadarSceneConfig, scatterers};
+use crate::render::{Image, Renderer};
+use crate::scene::{self, Background};
+use crate::sink::RecordingSink;
+use crate::table::Difficulty;
+use crate::world::World;
+
+/// Every sensor's parameters and the render-rate limits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimConfig {
+    /// Camera intrinsics (APS and DVS share the DAVIS346 pixel array).
+    pub intrinsics: Intrinsics,
+    /// Camera and radar mounting.
+    pub mount: Mount,
+    /// APS model.
+    pub aps: ApsConfig,
+    /// DVS model.
+    pub dvs: DvsConfig,
+    /// IMU model.
+    pub imu: ImuConfig,
+    /// Altimeter model.
+    pub altimeter: AltimeterConfig,
+    /// Radar front end.
+    pub radar: RadarParams,
+    /// Radar detection chain (the paper's, v_min = 0.36 m/s).
+    pub detector: DetectorConfig,
+    /// Which scatterers the radar sees.
+    pub radar_scene: RadarSceneConfig,
+    /// Largest image motion between two renders, pixels.
+    pub max_step_px: f64,
+    /// Render at least this often, Hz.
+    pub min_render_hz: f64,
+    /// Render at most this often, Hz.
+    pub max_render_hz: f64,
+    /// Simulate DVS events (off: the APS frames are rendered alone, e.g. for calibration).
+    pub dvs_enabled: bool,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            intrinsics: Intrinsics::default(),
+            mount: Mount::default(),
+            aps: ApsConfig::default(),
+            dvs: DvsConfig::default(),
+            imu: ImuConfig::default(),
+            altimeter: AltimeterConfig::default(),
+            radar: RadarParams::awr1443_paper(),
+            detector: DetectorConfig::paper(),
+            radar_scene: RadarSceneConfig::default(),
+            max_step_px: 1.0,
+            min_render_hz: 120.0,
+            max_render_hz: 1500.0,
+            dvs_enabled: true,
+        }
+    }
+}
+
+/// One acquisition of the table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AcquisitionSpec {
+    /// Unique name, e.g. `f-aisles-1`.
+    pub name: String,
+    /// Set, e.g. `f-aisles`.
+    pub set: String,
+    /// Background.
+    pub background: Background,
+    /// Background difficulty.
+    pub difficulty: Difficulty,
+    /// Hover or fly.
+    pub mode: FlightMode,
+    /// Walking subject, 1–6.
+    pub subject: u8,
+    /// Seed of everything random in this acquisition.
+    pub seed: u64,
+}
+
+/// The world, the drone and the person of one acquisition, before any sensor runs.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// Static scene.
+    pub world: World,
+    /// Drone trajectory.
+    pub drone: DroneTrajectory,
+    /// The walking person (`None`: nobody).
+    pub walker: Option<Walker>,
+    /// Extra static radar targets `(world position, RCS m²)` (e.g. a corner reflector).
+    pub extra_targets: Vec<([f64; 3], f64)>,
+}
+
+/// RNG stream numbers: one independent stream per random process.
+mod stream {
+    pub const SCENE: u64 = 1;
+    pub const DRONE: u64 = 2;
+    pub const WALK: u64 = 3;
+    pub const APS: u64 = 4;
+    pub const DVS: u64 = 5;
+    pub const RADAR: u64 = 6;
+    pub const ALTIMETER: u64 = 7;
+    pub const IMU: u64 = 8;
+    pub const LENS: u64 = 9;
+}
+
+/// The RNG of stream `s` of seed `seed`.
+pub fn rng_for(seed: u64, s: u64) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(s);
+    r
+}
+
+impl Setup {
+    /// The world, flight and walk of `spec` for `duration_s` seconds.
+    pub fn for_spec(spec: &AcquisitionSpec, duration_s: f64) -> Self {
+        let world = scene::build(spec.background, spec.seed ^ stream::SCENE);
+        let drone = DroneTrajectory::random(spec.mode, &mut rng_for(spec.seed, stream::DRONE));
+        let anchor = |t: f64| {
+            let p = drone.pose(t);
+            (p.pos[0], p.pos[1], p.yaw())
+        };
+        let walker = Walker::random(
+            Subject::get(spec.subject),
+            &world,
+            &anchor,
+            duration_s + 1.0,
+            &mut rng_for(spec.seed, stream::WALK),
+        );
+        Setup {
+            world,
+            drone,
+            walker: Some(walker),
+            extra_targets: Vec::new(),
+        }
+    }
+}
+
+/// Counts and per-stage compute times of one simulated acquisition.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct AcquisitionStats {
+    /// Simulated duration, seconds.
+    pub duration_s: f64,
+    /// Images rendered.
+    pub renders: usize,
+    /// DVS events (ON).
+    pub events_on: usize,
+    /// DVS events (all).
+    pub events: usize,
+    /// APS frames.
+    pub frames: usize,
+    /// Frames labelled "present".
+    pub frames_present: usize,
+    /// Radar frames.
+    pub radar_frames: usize,
+    /// Radar detections.
+    pub detections: usize,
+    /// Altimeter rows.
+    pub altimeter_rows: usize,
+    /// IMU samples.
+    pub imu_samples: usize,
+    /// Compute time of the renderer (incl. lens effects), seconds.
+    pub render_s: f64,
+    /// Compute time of the APS model, seconds.
+    pub aps_s: f64,
+    /// Compute time of the DVS model, seconds.
+    pub dvs_s: f64,
+    /// Compute time of radar synthesis + detection, seconds.
+    pub radar_s: f64,
+}
+
+/// Image motion in pixels per second at `t_s`: the fastest of the camera's own motion (rotation,
+/// translation over the nearest background depth) and the projected motion of the person's joints.
+fn image_speed(
+    r: &Renderer,
+    setup: &Setup,
+    pose: &DronePose,
+    body: Option<&[Capsule]>,
+    min_depth: f64,
+) -> f64 {
+    let f = r.intrinsics.fx.max(r.intrinsics.fy);
+    let w = crate::geom::norm(pose.omega_body);
+    let v = crate::geom::norm(pose.vel);
+    let mut speed = f * (w + v / min_depth.max(0.3));
+    if let (Some(body), Some(walker)) = (body, &setup.walker) {
+        let h = 2e-3;
+        let pose2 = setup.drone.pose(pose.t_s + h);
+        let body2 = walker.body(pose.t_s + h);
+        for (a, b) in body.iter().zip(body2.iter()) {
+            for (p, q) in [(a.a, b.a), (a.b, b.b)] {
+                if let (Some(u), Some(u2)) = (r.project(pose, p), r.project(&pose2, q)) {
+                    if r.intrinsics.contains(u) || r.intrinsics.contains(u2) {
+                        let d = ((u2[0] - u[0]).powi(2) + (u2[1] - u[1]).powi(2)).sqrt() / h;
+                        speed = speed.max(d);
+                    }
+                }
+            }
+        }
+    }
+    speed
+}
+
+fn light_factor(conditions: &[Condition], t_s: f64) -> f32 {
+    conditions
+        .iter()
+        .filter_map(|c| match c {
+            Condition::LowLight { factor, span } if span.contains(t_s) => Some(*factor as f32),
+            _ => None,
+        })
+        .product()
+}
+
+/// Simulates `duration_s` seconds of `setup` with every sensor into `sink`. `seed` seeds the
+/// sensors' noise; `progress(t_s)` is called after each RGB frame.
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    name: &str,
+    setup: &Setup,
+    cfg: &SimConfig,
+    conditions: &[Condition],
+    duration_s: f64,
+    seed: u64,
+    sink: &mut dyn RecordingSink,
+    progress: &mut dyn FnMut(f64),
+) -> Result<AcquisitionStats, SimError> {
+    if !(duration_s > 0.0 && duration_s.is_finite()) {
+        return Err(SimError::option(
+            "duration_s",
+            duration_s,
+            "a positive number of seconds",
+        ));
+    }
+    if !(cfg.aps.fps > 0.0)
+        || cfg.aps.exposure_us <= 0
+        || (cfg.aps.exposure_us as f64) > 1e6 / cfg.aps.fps
+    {
+        return Err(SimError::option(
+            "aps.exposure_us",
+            cfg.aps.exposure_us,
+            "0 < exposure <= frame period",
+        ));
+    }
+    let radar_err = |source| SimError::Radar {
+        name: name.to_string(),
+        source,
+    };
+    let mut detector = Detector::new(&cfg.radar, &cfg.detector).map_err(radar_err)?;
+    let renderer = Renderer::new(cfg.intrinsics, cfg.mount);
+    let (w, h) = renderer.size();
+    let mut world = setup.world.clone();
+    let base_light = world.light_level;
+    let lens = LensEffects::new(w, h, conditions, &mut rng_for(seed, stream::LENS));
+    let mut aps = ApsSensor::new(w, h, cfg.aps, rng_for(seed, stream::APS));
+    let mut dvs = DvsSimulator::new(w, h, cfg.dvs, rng_for(seed, stream::DVS));
+    let mut imu = ImuModel::new(cfg.imu, cfg.mount, rng_for(seed, stream::IMU));
+    let mut alt = Altimeter::new(cfg.altimeter, rng_for(seed, stream::ALTIMETER));
+    let mut radar_rng = rng_for(seed, stream::RADAR);
+    let mut stats = AcquisitionStats {
+        duration_s,
+        ..Default::default()
+    };
+
+    let end_us = (duration_s * 1e6).round() as i64;
+    let frame_us = 1e6 / cfg.aps.fps;
+    let n_frames = ((end_us as f64) / frame_us).ceil() as u32;
+    let radar_us = 1e6 / cfg.radar.frame_rate_hz;
+    let imu_period = imu.period_us().max(1);
+    let (mut next_radar, mut next_imu) = (0u32, 0i64);
+
+    let mut prev = Image::new(w, h);
+    let mut cur = Image::new(w, h);
+    let mut lum = Vec::with_capacity(w * h);
+    let mut events: Vec<Event> = Vec::new();
+    let mut imu_buf = Vec::new();
+
+    let render_at =
+        |t_us: i64, img: &mut Image, world: &mut World, stats: &mut AcquisitionStats| {
+            let t_s = t_us as f64 * 1e-6;
+            let t0 = Instant::now();
+            world.light_level = base_light * light_factor(conditions, t_s);
+            let pose = setup.drone.pose(t_s);
+            let body = setup.walker.as_ref().map(|wk| wk.body(t_s));
+            renderer.render(world, &pose, body.as_ref().map_or(&[][..], |b| &b[..]), img);
+            if !lens.is_empty() {
+                lens.apply(img, t_s);
+            }
+            stats.render_s += t0.elapsed().as_secs_f64();
+            stats.renders += 1;
+            (pose, body)
+        };
+
+    let mut t = 0i64;
+    let (mut pose, mut body) = render_at(0, &mut cur, &mut world, &mut stats);
+    if cfg.dvs_enabled {
+        cur.luminance_into(&mut lum);
+        dvs.step(0, &lum, &mut events);
+    }
+    for k in 0..n_frames {
+        let begin = (k as f64 * frame_us).round() as i64;
+        let end = begin + cfg.aps.exposure_us;
+        let mid = begin + cfg.aps.exposure_us / 2;
+        let next_begin = ((k + 1) as f64 * frame_us).round() as i64;
+        let mut label = None;
+        // Advance through the required instants of this frame: begin, mid, end, then the gap.
+        for target in [begin, mid, end, next_begin.min(end_us.max(end))] {
+            while t < target {
+                let dt = if cfg.dvs_enabled {
+                    let speed = image_speed(
+                        &renderer,
+                        setup,
+                        &pose,
+                        body.as_ref().map(|b| &b[..]),
+                        cur.min_depth_m,
+                    );
+                    let step = cfg.max_step_px / speed.max(1e-9);
+                    (step * 1e6).clamp(1e6 / cfg.max_render_hz, 1e6 / cfg.min_render_hz) as i64
+                } else {
+                    target - t
+                };
+                let t_next = (t + dt.max(1)).min(target);
+                std::mem::swap(&mut prev, &mut cur);
+                (pose, body) = render_at(t_next, &mut cur, &mut world, &mut stats);
+                if cfg.dvs_enabled {
+                    let t0 = Instant::now();
+                    cur.luminance_into(&mut lum);
+                    dvs.step(t_next, &lum, &mut events);
+                    stats.dvs_s += t0.elapsed().as_secs_f64();
+                }
+                if t >= begin && t_next <= end {
+                    let t0 = Instant::now();
+                    let half = (t_next - t) as f64 * 0.5e-6;
+                    aps.add(&prev, half);
+                    aps.add(&cur, half);
+                    stats.aps_s += t0.elapsed().as_secs_f64();
+                }
+                t = t_next;
+            }
+            if target == mid {
+                let vb = visible_box(&cur.mask, w, h, MIN_VISIBLE_PIXELS);
+                label = Some(FrameLabel {
+                    t_us: begin,
+                    frame: k,
+                    present: vb.present,
+                    bbox: vb.bbox,
+                });
+            }
+            if target == end {
+                let t0 = Instant::now();
+                let frame = aps.finish(begin, end, conditions);
+                stats.aps_s += t0.elapsed().as_secs_f64();
+                // Everything up to the end of this exposure goes out in time order per stream.
+                let cut = events.partition_point(|e| e.t_us <= end);
+                sink.events(&events[..cut])?;
+                stats.events += cut;
+                stats.events_on += events[..cut].iter().filter(|e| e.on).count();
+                events.drain(..cut);
+                sink.frame(&frame)?;
+                stats.frames += 1;
+                if let Some(l) = label.take() {
+                    stats.frames_present += l.present as usize;
+                    sink.label(&l)?;
+                }
+            }
+        }
+        let horizon = next_begin.min(end_us);
+        imu_buf.clear();
+        while next_imu < horizon {
+            let p = setup.drone.pose(next_imu as f64 * 1e-6);
+            imu_buf.push(imu.sample(next_imu, &p));
+            next_imu += imu_period;
+        }
+        sink.imu(&imu_buf)?;
+        stats.imu_samples += imu_buf.len();
+        while ((next_radar as f64 * radar_us).round() as i64) < horizon {
+            let tr = (next_radar as f64 * radar_us).round() as i64;
+            let t0 = Instant::now();
+            let ts = tr as f64 * 1e-6;
+            let p = setup.drone.pose(ts);
+            let person = setup
+                .walker
+                .as_ref()
+                .map(|wk| (wk.body(ts), wk.part_velocities(ts)));
+            let scat = scatterers(
+                &setup.world,
+                &cfg.mount,
+                &p,
+                person.as_ref().map(|(b, v)| (b, v)),
+                &setup.extra_targets,
+                &cfg.radar_scene,
+            );
+            let cube = synthesize(&cfg.radar, &scat, &mut radar_rng);
+            let dets = detector.detect(&cube, tr, next_radar).map_err(radar_err)?;
+            stats.radar_s += t0.elapsed().as_secs_f64();
+            // TRIG source 2: external input rising edge (the radar's frame-start pulse).
+            sink.triggers(&[Trigger {
+                t_us: tr,
+                source: 2,
+            }])?;
+            sink.detections(&dets)?;
+            stats.radar_frames += 1;
+            stats.detections += dets.len();
+            next_radar += 1;
+        }
+        while alt.next_time_us() < horizon {
+            let ta = alt.next_time_us();
+            let p = setup.drone.pose(ta as f64 * 1e-6);
+            if let Some(v) = alt.read(&setup.world, &p) {
+                sink.altitude(ta, v)?;
+                stats.altimeter_rows += 1;
+            }
+        }
+        progress(horizon as f64 * 1e-6);
+    }
+    if !events.is_empty() {
+        sink.events(&events)?;
+        stats.events += events.len();
+        stats.events_on += events.iter().filter(|e| e.on).count();
+    }
+    Ok(stats)
+}

@@ -1,0 +1,236 @@
+//! The DVS pixel model, in the style of ESIM / v2e: each pixel compares its log intensity with the
+//! level memorised at its last event and fires ON/OFF events when the difference crosses its own
+//! threshold (nominal ± C with per-pixel Gaussian mismatch), with a refractory period, plus shot-noise
+//! and leak events. Between two rendered images the log intensity is linearly interpolated in time,
+//! so crossing times fall between render steps; events are emitted in time order.
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal, Poisson};
+use serde::{Deserialize, Serialize};
+use uavsafe_sensors::Event;
+
+/// Parameters of the DVS model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DvsConfig {
+    /// Nominal ON threshold, log-intensity units.
+    pub threshold_on: f64,
+    /// Nominal OFF threshold (positive number), log-intensity units.
+    pub threshold_off: f64,
+    /// Standard deviation of the per-pixel threshold mismatch, log units.
+    pub threshold_sigma: f64,
+    /// Refractory period after an event, microseconds; crossings inside it are lost.
+    pub refractory_us: i64,
+    /// Shot-noise event rate per pixel (both polarities together), Hz. The defaults (with the leak
+    /// rate) put the isolated-event rate near the 0.012 ev/px/s of the real DAVIS346 capture in
+    /// `shared/data/dvs` (see the `dvs_vs_real` example).
+    pub shot_noise_hz: f64,
+    /// Leak (spurious ON) event rate per pixel, Hz.
+    pub leak_hz: f64,
+    /// Offset added to the linear intensity before the logarithm (dark-current floor).
+    pub log_eps: f64,
+}
+
+impl Default for DvsConfig {
+    fn default() -> Self {
+        DvsConfig {
+            threshold_on: 0.2,
+            threshold_off: 0.2,
+            threshold_sigma: 0.03,
+            refractory_us: 100,
+            shot_noise_hz: 0.01,
+            leak_hz: 0.003,
+            log_eps: 0.005,
+        }
+    }
+}
+
+/// The state of a DVS pixel array.
+#[derive(Debug, Clone)]
+pub struct DvsSimulator {
+    cfg: DvsConfig,
+    width: usize,
+    height: usize,
+    c_on: Vec<f32>,
+    c_off: Vec<f32>,
+    reference: Vec<f32>,
+    last_log: Vec<f32>,
+    last_event_us: Vec<i64>,
+    last_t_us: i64,
+    started: bool,
+    rng: ChaCha8Rng,
+    scratch: Vec<(i64, u32, bool)>,
+}
+
+impl DvsSimulator {
+    /// A `width` × `height` array; `rng` draws the threshold mismatch now and the noise later.
+    pub fn new(width: usize, height: usize, cfg: DvsConfig, mut rng: ChaCha8Rng) -> Self {
+        let n = width * height;
+        let sigma = cfg.threshold_sigma.max(0.0);
+        let draw = |c: f64, rng: &mut ChaCha8Rng| -> Vec<f32> {
+            match Normal::new(c, sigma) {
+                Ok(d) if sigma > 0.0 => {
+                    (0..n).map(|_| d.sample(rng).max(0.25 * c) as f32).collect()
+                }
+                _ => vec![c as f32; n],
+            }
+        };
+        let c_on = draw(cfg.threshold_on, &mut rng);
+        let c_off = draw(cfg.threshold_off, &mut rng);
+        DvsSimulator {
+            cfg,
+            width,
+            height,
+            c_on,
+            c_off,
+            reference: vec![0.0; n],
+            last_log: vec![0.0; n],
+            last_event_us: vec![i64::MIN / 2; n],
+            last_t_us: 0,
+            started: false,
+            rng,
+            scratch: Vec::new(),
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &DvsConfig {
+        &self.cfg
+    }
+
+    /// Feeds the linear intensity image `intensity` (row-major, `width × height`) seen at `t_us` and
+    /// appends the events since the previous image to `out`, sorted by time (then row, column). The
+    /// first call only initialises the memorised levels.
+    pub fn step(&mut self, t_us: i64, intensity: &[f32], out: &mut Vec<Event>) {
+        assert_eq!(intensity.len(), self.width * self.height, "image size");
+        let eps = self.cfg.log_eps as f32;
+        if !self.started {
+            for (i, &v) in intensity.iter().enumerate() {
+                let l = (v.max(0.0) + eps).ln();
+                self.reference[i] = l;
+                self.last_log[i] = l;
+            }
+            self.last_t_us = t_us;
+            self.started = true;
+            return;
+        }
+        let t0 = self.last_t_us;
+        let dt = (t_us - t0) as f32;
+        if dt <= 0.0 {
+            return;
+        }
+        let refr = self.cfg.refractory_us;
+        let ev = &mut self.scratch;
+        ev.clear();
+        for (i, &v) in intensity.iter().enumerate() {
+            let l1 = (v.max(0.0) + eps).ln();
+            let l0 = self.last_log[i];
+            self.last_log[i] = l1;
+            let mut r = self.reference[i];
+            let slope = l1 - l0;
+            if slope > 0.0 {
+                let c = self.c_on[i];
+                while l1 - r >= c {
+                    r += c;
+                    let t = t0 + (((r - l0) / slope).clamp(0.0, 1.0) * dt).round() as i64;
+                    if t - self.last_event_us[i] >= refr {
+                        self.last_event_us[i] = t;
+                        ev.push((t, i as u32, true));
+                    }
+                }
+            } else if slope < 0.0 {
+                let c = self.c_off[i];
+                while r - l1 >= c {
+                    r -= c;
+                    let t = t0 + (((r - l0) / slope).clamp(0.0, 1.0) * dt).round() as i64;
+                    if t - self.last_event_us[i] >= refr {
+                        self.last_event_us[i] = t;
+                        ev.push((t, i as u32, false));
+                    }
+                }
+            }
+            self.reference[i] = r;
+        }
+        // Noise: Poisson numbers of shot-noise (either polarity) and leak (ON) events over the
+        // whole array, at uniformly drawn pixels and times. They do not move the memorised level.
+        let n = (self.width * self.height) as f64;
+        let span = (t_us - t0) as f64 * 1e-6;
+        for (rate, leak) in [(self.cfg.shot_noise_hz, false), (self.cfg.leak_hz, true)] {
+            let mean = rate * n * span;
+            if mean <= 0.0 {
+                continue;
+            }
+            let k = Poisson::new(mean)
+                .map(|p| p.sample(&mut self.rng) as u64)
+                .unwrap_or(0);
+            for _ in 0..k {
+                let i = self.rng.random_range(0..self.width * self.height);
+                let t = self.rng.random_range(t0 + 1..=t_us);
+                let on = leak || self.rng.random_bool(0.5);
+                if t - self.last_event_us[i] >= refr {
+                    self.last_event_us[i] = self.last_event_us[i].max(t);
+                    ev.push((t, i as u32, on));
+                }
+            }
+        }
+        ev.sort_unstable_by_key(|e| (e.0, e.1, e.2));
+        let w = self.width as u32;
+        out.extend(ev.iter().map(|&(t, i, on)| Event {
+            t_us: t,
+            x: (i % w) as u16,
+            y: (i / w) as u16,
+            on,
+        }));
+        self.last_t_us = t_us;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn quiet() -> DvsConfig {
+        DvsConfig {
+            threshold_sigma: 0.0,
+            shot_noise_hz: 0.0,
+            leak_hz: 0.0,
+            refractory_us: 0,
+            ..DvsConfig::default()
+        }
+    }
+
+    #[test]
+    fn a_ramp_fires_delta_log_over_c_events_at_the_interpolated_times() {
+        let mut d = DvsSimulator::new(1, 1, quiet(), ChaCha8Rng::seed_from_u64(1));
+        let mut ev = Vec::new();
+        d.step(0, &[0.1 - 0.005], &mut ev);
+        // ln(I + eps) rises by 1.02 over 1000 µs: 5 ON events, one per 0.2 / 1.02 ms.
+        let i1 = 0.1 * 1.02f32.exp() - 0.005;
+        d.step(1000, &[i1], &mut ev);
+        assert_eq!(ev.len(), 5);
+        for (k, e) in ev.iter().enumerate() {
+            assert!(e.on);
+            let expected = 200.0 / 1.02 * (k as f64 + 1.0);
+            assert!((e.t_us as f64 - expected).abs() <= 1.0, "{ev:?}");
+        }
+        // Going back down fires 5 OFF events.
+        ev.clear();
+        d.step(2000, &[0.1 - 0.005], &mut ev);
+        assert_eq!(ev.iter().filter(|e| !e.on).count(), 5);
+    }
+
+    #[test]
+    fn refractory_period_drops_events_that_come_too_fast() {
+        let cfg = DvsConfig {
+            refractory_us: 500,
+            ..quiet()
+        };
+        let mut d = DvsSimulator::new(1, 1, cfg, ChaCha8Rng::seed_from_u64(1));
+        let mut ev = Vec::new();
+        d.step(0, &[0.1], &mut ev);
+        d.step(1000, &[0.1 * 2.718 * 2.718], &mut ev);
+        // 10 crossings at 100 µs spacing, one every 500 µs passes.
+        assert!(ev.len() == 2 || ev.len() == 3, "{}", ev.len());
+    }
+}

@@ -1,0 +1,318 @@
+//! Per-pixel ray casting of the hall, its furniture and the person into a linear RGB image at the
+//! camera's resolution, plus a person mask for the labels.
+//!
+//! Speed comes from structure: per-pixel ray directions are precomputed in the body frame; every
+//! box and capsule is projected once per image to a screen rectangle and binned into 16×16 tiles,
+//! sorted by nearest camera depth, so a pixel tests only the few primitives that can cover it and
+//! stops as soon as the nearest remaining one lies behind its current hit; rows run in parallel.
+
+use rayon::prelude::*;
+use uavsafe_sensors::camera::{Intrinsics, Mount};
+
+use crate::drone::DronePose;
+use crate::geom::{V3, add, normalize, scale};
+use crate::person::Capsule;
+use crate::world::World;
+
+const TILE: usize = 16;
+const NEAR: f64 = 0.05;
+
+/// A rendered image: linear RGB (scene reflectance × irradiance, ~0.5 for a white wall under normal
+/// light) and a mask that is 1 where the person is the nearest surface.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Linear (R, G, B), row-major.
+    pub rgb: Vec<[f32; 3]>,
+    /// 1 where the person is visible, else 0.
+    pub mask: Vec<u8>,
+    /// Smallest camera-to-surface distance of the background seen in the image, metres.
+    pub min_depth_m: f64,
+}
+
+impl Image {
+    /// A black image.
+    pub fn new(width: usize, height: usize) -> Self {
+        Image {
+            width,
+            height,
+            rgb: vec![[0.0; 3]; width * height],
+            mask: vec![0; width * height],
+            min_depth_m: f64::INFINITY,
+        }
+    }
+
+    /// Luminance (Rec. 601 weights) of every pixel into `out`.
+    pub fn luminance_into(&self, out: &mut Vec<f32>) {
+        out.clear();
+        out.extend(
+            self.rgb
+                .iter()
+                .map(|c| 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]),
+        );
+    }
+}
+
+/// The ray caster for one camera.
+#[derive(Debug, Clone)]
+pub struct Renderer {
+    /// Camera intrinsics.
+    pub intrinsics: Intrinsics,
+    /// Camera mounting on the drone.
+    pub mount: Mount,
+    rays: Vec<V3>,
+    tiles_x: usize,
+    tiles_y: usize,
+}
+
+#[derive(Clone, Copy)]
+enum Prim {
+    Box(usize),
+    Person(usize),
+}
+
+impl Renderer {
+    /// A renderer for camera `k` mounted as `mount`.
+    pub fn new(k: Intrinsics, mount: Mount) -> Self {
+        let (w, h) = (k.width as usize, k.height as usize);
+        let mut rays = Vec::with_capacity(w * h);
+        for v in 0..h {
+            for u in 0..w {
+                let c = k.unproject([u as f64 + 0.5, v as f64 + 0.5]);
+                rays.push(normalize(mount.camera_to_body(c)));
+            }
+        }
+        Renderer {
+            intrinsics: k,
+            mount,
+            rays,
+            tiles_x: w.div_ceil(TILE),
+            tiles_y: h.div_ceil(TILE),
+        }
+    }
+
+    /// Width × height.
+    pub fn size(&self) -> (usize, usize) {
+        (
+            self.intrinsics.width as usize,
+            self.intrinsics.height as usize,
+        )
+    }
+
+    /// Camera coordinates of a world point seen from `pose`.
+    pub fn world_to_camera(&self, pose: &DronePose, p: V3) -> V3 {
+        self.mount.body_to_camera(pose.world_to_body(p))
+    }
+
+    /// Pixel position of a world point, if in front of the camera.
+    pub fn project(&self, pose: &DronePose, p: V3) -> Option<[f64; 2]> {
+        self.intrinsics.project(self.world_to_camera(pose, p))
+    }
+
+    /// Screen rectangle `(u0, v0, u1, v1)` and nearest camera depth of the box `lo`..`hi`, clipped at
+    /// the near plane; `None` when it is entirely behind the camera or off screen.
+    fn screen_rect(&self, pose: &DronePose, lo: V3, hi: V3) -> Option<([f64; 4], f64)> {
+        let corners: [V3; 8] = std::array::from_fn(|i| {
+            let p = [
+                if i & 1 == 0 { lo[0] } else { hi[0] },
+                if i & 2 == 0 { lo[1] } else { hi[1] },
+                if i & 4 == 0 { lo[2] } else { hi[2] },
+            ];
+            self.world_to_camera(pose, p)
+        });
+        let mut r = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let mut zmin = f64::INFINITY;
+        let k = &self.intrinsics;
+        let grow = |q: V3, r: &mut [f64; 4]| {
+            let u = k.cx + k.fx * q[0] / q[2];
+            let v = k.cy + k.fy * q[1] / q[2];
+            r[0] = r[0].min(u);
+            r[1] = r[1].min(v);
+            r[2] = r[2].max(u);
+            r[3] = r[3].max(v);
+        };
+        let mut any = false;
+        for (i, c) in corners.iter().enumerate() {
+            zmin = zmin.min(c[2]);
+            if c[2] > NEAR {
+                grow(*c, &mut r);
+                any = true;
+            }
+            for bit in [1, 2, 4] {
+                if i & bit == 0 {
+                    let d = corners[i | bit];
+                    if (c[2] > NEAR) != (d[2] > NEAR) {
+                        let s = (NEAR - c[2]) / (d[2] - c[2]);
+                        grow(add(*c, scale(crate::geom::sub(d, *c), s)), &mut r);
+                    }
+                }
+            }
+        }
+        let (w, h) = self.size();
+        if !any && zmin <= NEAR && r[0] > r[2] {
+            return None;
+        }
+        if r[2] < 0.0 || r[3] < 0.0 || r[0] >= w as f64 || r[1] >= h as f64 {
+            return None;
+        }
+        Some((r, zmin.max(0.0)))
+    }
+
+    fn bin(&self, lists: &mut [Vec<(f64, Prim)>], rect: [f64; 4], z: f64, p: Prim) {
+        let (w, h) = self.size();
+        let tx0 = (rect[0].max(0.0) as usize / TILE).min(self.tiles_x - 1);
+        let ty0 = (rect[1].max(0.0) as usize / TILE).min(self.tiles_y - 1);
+        let tx1 = (rect[2].min(w as f64 - 1.0).max(0.0) as usize / TILE).min(self.tiles_x - 1);
+        let ty1 = (rect[3].min(h as f64 - 1.0).max(0.0) as usize / TILE).min(self.tiles_y - 1);
+        for ty in ty0..=ty1 {
+            for tx in tx0..=tx1 {
+                lists[ty * self.tiles_x + tx].push((z, p));
+            }
+        }
+    }
+
+    /// Renders `world` and the `person` capsules seen from `pose` into `out` (resized as needed).
+    pub fn render(&self, world: &World, pose: &DronePose, person: &[Capsule], out: &mut Image) {
+        let (w, h) = self.size();
+        if out.width != w || out.height != h || out.rgb.len() != w * h {
+            *out = Image::new(w, h);
+        }
+        let mut lists: Vec<Vec<(f64, Prim)>> = vec![Vec::new(); self.tiles_x * self.tiles_y];
+        for (i, b) in world.boxes.iter().enumerate() {
+            if let Some((r, z)) = self.screen_rect(pose, b.aabb.min, b.aabb.max) {
+                self.bin(&mut lists, r, z, Prim::Box(i));
+            }
+        }
+        for (i, c) in person.iter().enumerate() {
+            let (lo, hi) = c.bounds();
+            if let Some((r, z)) = self.screen_rect(pose, lo, hi) {
+                self.bin(&mut lists, r, z, Prim::Person(i));
+            }
+        }
+        for l in &mut lists {
+            l.sort_by(|a, b| a.0.total_cmp(&b.0));
+        }
+        // Only lights near the drone matter (inverse-square fall-off).
+        let lit = world.lighting_near(pose.pos, 6);
+        let o = pose.pos;
+        let rot = pose.rot;
+        let tiles_x = self.tiles_x;
+        let min_depth = out
+            .rgb
+            .par_chunks_mut(w)
+            .zip(out.mask.par_chunks_mut(w))
+            .enumerate()
+            .map(|(v, (rgb_row, mask_row))| {
+                let mut row_min = f64::INFINITY;
+                for u in 0..w {
+                    let d = rot.mul_vec(self.rays[v * w + u]);
+                    let inv = [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]];
+                    let (mut best, surface, axis) = world.exit_room(o, inv);
+                    let mut hit: Option<(Prim, usize)> = None;
+                    for &(z, p) in &lists[(v / TILE) * tiles_x + u / TILE] {
+                        if z > best {
+                            break;
+                        }
+                        match p {
+                            Prim::Box(i) => {
+                                if let Some((t, ax)) = world.boxes[i].aabb.hit(o, inv, 1e-4, best) {
+                                    best = t;
+                                    hit = Some((p, ax));
+                                }
+                            }
+                            Prim::Person(i) => {
+                                if let Some(t) = person[i].hit(o, d) {
+                                    if t < best {
+                                        best = t;
+                                        hit = Some((p, 0));
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    let x = add(o, scale(d, best));
+                    let (albedo, n, is_person) = match hit {
+                        Some((Prim::Person(i), _)) => (person[i].colour, person[i].normal(x), true),
+                        Some((Prim::Box(i), ax)) => {
+                            let b = &world.boxes[i];
+                            let mut n = [0.0; 3];
+                            n[ax] = -d[ax].signum();
+                            (surface_albedo(world, b.material, x, ax), n, false)
+                        }
+                        None => {
+                            let mut n = [0.0; 3];
+                            n[axis] = -d[axis].signum();
+                            let m = world.room_materials[surface];
+                            (surface_albedo(world, m, x, axis), n, false)
+                        }
+                    };
+                    if !is_person {
+                        row_min = row_min.min(best);
+                    }
+                    let e = lit.irradiance(x, n);
+                    rgb_row[u] = [albedo[0] * e, albedo[1] * e, albedo[2] * e];
+                    mask_row[u] = is_person as u8;
+                }
+                row_min
+            })
+            .reduce(|| f64::INFINITY, f64::min);
+        out.min_depth_m = min_depth;
+    }
+}
+
+#[inline]
+fn surface_albedo(world: &World, material: usize, x: V3, axis: usize) -> [f32; 3] {
+    let m = &world.materials[material];
+    match axis {
+        2 => m.albedo_at(x[0], x[1]),
+        0 => m.albedo_at(x[1], x[2]),
+        _ => m.albedo_at(x[0], x[2]),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::drone::DroneTrajectory;
+    use crate::person::{Subject, Walker};
+    use crate::texture::Material;
+
+    #[test]
+    fn a_box_ahead_appears_where_the_camera_projects_it() {
+        let mut world = World::hall(-10.0, -10.0, 10.0, 20.0, 6.0, 1);
+        let white = world.add_material(Material::plain([0.9, 0.9, 0.9]));
+        for m in 0..3 {
+            world.materials[m] = Material::plain([0.1, 0.1, 0.1]);
+        }
+        world.add_box([-0.5, 5.0, 1.0], [0.5, 5.5, 2.0], white);
+        let k = Intrinsics::default();
+        let mount = Mount::default();
+        let r = Renderer::new(k, mount);
+        let pose = DroneTrajectory::steady([0.0, 0.0, 1.5], 0.0, 0.0).pose(0.0);
+        let mut img = Image::new(1, 1);
+        r.render(&world, &pose, &[], &mut img);
+        // The front face's corners project through the pinhole model.
+        let a = r.project(&pose, [-0.5, 5.0, 2.0]).unwrap();
+        let b = r.project(&pose, [0.5, 5.0, 1.0]).unwrap();
+        let inside = ((a[0] + b[0]) / 2.0) as usize + ((a[1] + b[1]) / 2.0) as usize * 346;
+        let outside = (b[0] + 5.0) as usize + ((a[1] + b[1]) / 2.0) as usize * 346;
+        assert!(img.rgb[inside][0] > 3.0 * img.rgb[outside][0]);
+        assert!(img.min_depth_m > 1.0 && img.min_depth_m < 6.0);
+        // Without a person the mask is empty.
+        assert!(img.mask.iter().all(|&m| m == 0));
+        // With one, the mask covers its projected feet-to-head extent.
+        let walker = Walker::standing(Subject::get(1), 1.5, 4.0, 0.0);
+        r.render(&world, &pose, &walker.body(0.0), &mut img);
+        let head = r.project(&pose, [1.5, 4.0, 1.6]).unwrap();
+        let i = head[0] as usize + head[1] as usize * 346;
+        assert_eq!(img.mask[i], 1);
+    }
+}
