@@ -65,7 +65,8 @@ pub struct TrainReport {
     pub history: Vec<EpochLoss>,
 }
 
-/// The progress callback.
+/// The progress callback. Its return value is honoured after each epoch (after the checkpoint):
+/// `ControlFlow::Break` stops the run there, resumable with [`resume`]; after a batch it is ignored.
 pub type ProgressFn<'a> = &'a mut dyn FnMut(&Progress) -> ControlFlow<()>;
 
 const ORDER_STREAM: u64 = 1;

@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use uavsafe_sensors::Event;
 use uavsafe_sensors::aedat::{AedatReader, Packet};
 use uavsafe_sim::acquisition::{self, Setup, SimConfig};
+use uavsafe_sim::drone::DroneTrajectory;
 use uavsafe_sim::sink::MemorySink;
 use uavsafe_sim::table;
 
@@ -139,6 +140,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         )?;
         print(&format!("simulated {name}"), &stats(&sink.events, 346, 260));
     }
+    // Static camera, nobody walking: only the noise model fires (the real file's static regions).
+    let spec = table::acquisitions(0)
+        .into_iter()
+        .find(|a| a.name == "h-wall-1")
+        .expect("in table");
+    let mut setup = Setup::for_spec(&spec, seconds);
+    setup.drone = DroneTrajectory::steady([0.0, 0.0, 1.5], 0.0, 0.0);
+    setup.walker = None;
+    let mut sink = MemorySink::new();
+    acquisition::run(
+        "static",
+        &setup,
+        &cfg,
+        &[],
+        seconds,
+        1,
+        &mut sink,
+        &mut |_| {},
+    )?;
+    print("simulated static camera", &stats(&sink.events, 346, 260));
     let quiet = SimConfig::default();
     println!(
         "simulator noise settings: shot {} Hz/px, leak {} Hz/px, threshold {} ± {}",

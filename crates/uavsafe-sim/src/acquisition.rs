@@ -210,11 +210,11 @@ fn image_speed(
         let body2 = walker.body(pose.t_s + h);
         for (a, b) in body.iter().zip(body2.iter()) {
             for (p, q) in [(a.a, b.a), (a.b, b.b)] {
-                if let (Some(u), Some(u2)) = (r.project(pose, p), r.project(&pose2, q)) {
-                    if r.intrinsics.contains(u) || r.intrinsics.contains(u2) {
-                        let d = ((u2[0] - u[0]).powi(2) + (u2[1] - u[1]).powi(2)).sqrt() / h;
-                        speed = speed.max(d);
-                    }
+                if let (Some(u), Some(u2)) = (r.project(pose, p), r.project(&pose2, q))
+                    && (r.intrinsics.contains(u) || r.intrinsics.contains(u2))
+                {
+                    let d = ((u2[0] - u[0]).powi(2) + (u2[1] - u[1]).powi(2)).sqrt() / h;
+                    speed = speed.max(d);
                 }
             }
         }
@@ -252,7 +252,7 @@ pub fn run(
             "a positive number of seconds",
         ));
     }
-    if !(cfg.aps.fps > 0.0)
+    if cfg.aps.fps.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
         || cfg.aps.exposure_us <= 0
         || (cfg.aps.exposure_us as f64) > 1e6 / cfg.aps.fps
     {

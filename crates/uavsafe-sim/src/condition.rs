@@ -128,7 +128,12 @@ impl FromStr for Condition {
                     ),
                     None => None,
                 };
-                if !from_s.is_finite() || from_s < 0.0 || to_s.is_some_and(|e| !(e > from_s)) {
+                if !from_s.is_finite()
+                    || from_s < 0.0
+                    || to_s.is_some_and(|e| {
+                        e.partial_cmp(&from_s) != Some(std::cmp::Ordering::Greater)
+                    })
+                {
                     return Err(err("the span must satisfy 0 <= from < to"));
                 }
                 (h, TimeSpan { from_s, to_s })

@@ -229,7 +229,7 @@ mod tests {
         let mut d = DvsSimulator::new(1, 1, cfg, ChaCha8Rng::seed_from_u64(1));
         let mut ev = Vec::new();
         d.step(0, &[0.1], &mut ev);
-        d.step(1000, &[0.1 * 2.718 * 2.718], &mut ev);
+        d.step(1000, &[0.1 * 2.0f32.exp()], &mut ev);
         // 10 crossings at 100 µs spacing, one every 500 µs passes.
         assert!(ev.len() == 2 || ev.len() == 3, "{}", ev.len());
     }

@@ -82,41 +82,41 @@ impl LensEffects {
     /// Applies the conditions active at `t_s` to `img` (colour only; the person mask is ground truth
     /// and stays).
     pub fn apply(&self, img: &mut Image, t_s: f64) {
-        if let Some((src, span)) = &self.drops {
-            if span.contains(t_s) {
-                let orig = img.rgb.clone();
-                let w = img.width;
-                for (i, &s) in src.iter().enumerate() {
-                    if s != NO_DROP {
-                        // 3×3 blur around the source pixel, a little darker (absorption).
-                        let (sx, sy) = ((s as usize) % w, (s as usize) / w);
-                        let mut acc = [0.0f32; 3];
-                        let mut n = 0.0;
-                        for yy in sy.saturating_sub(1)..(sy + 2).min(img.height) {
-                            for xx in sx.saturating_sub(1)..(sx + 2).min(w) {
-                                let c = orig[yy * w + xx];
-                                acc = [acc[0] + c[0], acc[1] + c[1], acc[2] + c[2]];
-                                n += 1.0;
-                            }
+        if let Some((src, span)) = &self.drops
+            && span.contains(t_s)
+        {
+            let orig = img.rgb.clone();
+            let w = img.width;
+            for (i, &s) in src.iter().enumerate() {
+                if s != NO_DROP {
+                    // 3×3 blur around the source pixel, a little darker (absorption).
+                    let (sx, sy) = ((s as usize) % w, (s as usize) / w);
+                    let mut acc = [0.0f32; 3];
+                    let mut n = 0.0;
+                    for yy in sy.saturating_sub(1)..(sy + 2).min(img.height) {
+                        for xx in sx.saturating_sub(1)..(sx + 2).min(w) {
+                            let c = orig[yy * w + xx];
+                            acc = [acc[0] + c[0], acc[1] + c[1], acc[2] + c[2]];
+                            n += 1.0;
                         }
-                        img.rgb[i] = [0.85 * acc[0] / n, 0.85 * acc[1] / n, 0.85 * acc[2] / n];
                     }
+                    img.rgb[i] = [0.85 * acc[0] / n, 0.85 * acc[1] / n, 0.85 * acc[2] / n];
                 }
             }
         }
-        if let Some((alpha, span)) = &self.dirt {
-            if span.contains(t_s) {
-                let n = img.rgb.len() as f32;
-                let mean = img
-                    .rgb
-                    .iter()
-                    .fold([0.0f32; 3], |a, c| [a[0] + c[0], a[1] + c[1], a[2] + c[2]]);
-                let veil = [0.7 * mean[0] / n, 0.7 * mean[1] / n, 0.7 * mean[2] / n];
-                for (c, &a) in img.rgb.iter_mut().zip(alpha) {
-                    if a > 0.0 {
-                        for k in 0..3 {
-                            c[k] = (1.0 - a) * c[k] + a * veil[k];
-                        }
+        if let Some((alpha, span)) = &self.dirt
+            && span.contains(t_s)
+        {
+            let n = img.rgb.len() as f32;
+            let mean = img
+                .rgb
+                .iter()
+                .fold([0.0f32; 3], |a, c| [a[0] + c[0], a[1] + c[1], a[2] + c[2]]);
+            let veil = [0.7 * mean[0] / n, 0.7 * mean[1] / n, 0.7 * mean[2] / n];
+            for (c, &a) in img.rgb.iter_mut().zip(alpha) {
+                if a > 0.0 {
+                    for k in 0..3 {
+                        c[k] = (1.0 - a) * c[k] + a * veil[k];
                     }
                 }
             }

@@ -293,7 +293,15 @@ impl Walker {
         let regions = &world.walk;
         let n = (duration_s / WALK_DT).ceil() as usize + 2;
         let mut samples = Vec::with_capacity(n);
-        let mut region = rng.random_range(0..regions.len().max(1));
+        // The region the camera looks into (4 m ahead of the drone), preferred when choosing regions.
+        let view_region = |t: f64| {
+            let (ax, ay, yaw) = anchor(t);
+            regions
+                .iter()
+                .position(|r| r.contains(ax - 4.0 * yaw.sin(), ay + 4.0 * yaw.cos()))
+        };
+        let mut region =
+            view_region(0.0).unwrap_or_else(|| rng.random_range(0..regions.len().max(1)));
         let (mut x, mut y) = pick_point(&regions[region], anchor(0.0), rng, 0.8);
         let mut heading = rng.random_range(-PI..PI);
         let mut phase = rng.random_range(0.0..TAU);
@@ -322,12 +330,15 @@ impl Walker {
                         let nb: Vec<usize> = (0..regions.len())
                             .filter(|&j| regions[region].intersect(&regions[j]).is_some())
                             .collect();
-                        nb[rng.random_range(0..nb.len())]
-                    };
-                    if next != region {
-                        if let Some(o) = regions[region].intersect(&regions[next]) {
-                            queue.push_back(((o.x0 + o.x1) / 2.0, (o.y0 + o.y1) / 2.0));
+                        match view_region(t) {
+                            Some(v) if nb.contains(&v) && rng.random_bool(0.6) => v,
+                            _ => nb[rng.random_range(0..nb.len())],
                         }
+                    };
+                    if next != region
+                        && let Some(o) = regions[region].intersect(&regions[next])
+                    {
+                        queue.push_back(((o.x0 + o.x1) / 2.0, (o.y0 + o.y1) / 2.0));
                     }
                     queue.push_back(pick_point(&regions[next], anchor(t), rng, 0.65));
                     region = next;

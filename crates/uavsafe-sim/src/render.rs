@@ -229,11 +229,11 @@ impl Renderer {
                                 }
                             }
                             Prim::Person(i) => {
-                                if let Some(t) = person[i].hit(o, d) {
-                                    if t < best {
-                                        best = t;
-                                        hit = Some((p, 0));
-                                    }
+                                if let Some(t) = person[i].hit(o, d)
+                                    && t < best
+                                {
+                                    best = t;
+                                    hit = Some((p, 0));
                                 }
                             }
                         }

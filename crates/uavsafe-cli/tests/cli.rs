@@ -1,0 +1,114 @@
+//! End-to-end tests of the `uavsafe` binary: `inspect` on the real capture files of
+//! ../shared/data, and the whole experiment (simulate → train → evaluate → report) on the `tiny`
+//! preset, run twice to check that a finished experiment is resumed, not redone.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_uavsafe"))
+}
+
+fn shared(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data").join(rel)
+}
+
+fn json_of(out: &std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "uavsafe failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
+}
+
+#[test]
+fn inspect_real_davis346_file() {
+    let out = bin()
+        .args(["inspect", "--json"])
+        .arg(shared("dvs/davis346_aedat-crate.aedat4"))
+        .output()
+        .unwrap();
+    let j = json_of(&out);
+    // A DAVIS346 is 346 × 260 pixels; the file holds events, APS frames, IMU samples and triggers.
+    assert_eq!(j["width"], 346);
+    assert_eq!(j["height"], 260);
+    for k in ["events", "frames", "imu", "triggers"] {
+        assert!(j[k].as_u64().unwrap() > 0, "{k} = {}", j[k]);
+    }
+    assert!(j["events_on"].as_u64().unwrap() < j["events"].as_u64().unwrap());
+    assert!(j["t_last_us"].as_i64().unwrap() > j["t_first_us"].as_i64().unwrap());
+}
+
+#[test]
+fn inspect_real_ti_uart_capture() {
+    let out = bin()
+        .args(["inspect", "--json"])
+        .arg(shared("radar/xwr16xx_sdk3_uart.dat"))
+        .output()
+        .unwrap();
+    let j = json_of(&out);
+    // The capture is an SDK 3.x out-of-box-demo log of 101 frames (DESIGN.md §9).
+    assert_eq!(j["sdk"], 3);
+    assert_eq!(j["frames"], 101);
+    // Its expected-values CSV has one row per detected object.
+    let csv = std::fs::read_to_string(shared("radar/xwr16xx_sdk3_uart.expected.csv")).unwrap();
+    let objects = csv.lines().skip(1).filter(|l| !l.trim().is_empty()).count();
+    assert_eq!(j["points"].as_u64().unwrap() as usize, objects);
+}
+
+#[test]
+fn inspect_bad_file_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("broken.aedat4");
+    std::fs::write(&p, b"#!AER-DAT4.0\r\n\x10\x00").unwrap();
+    let out = bin().args(["inspect", "--json"]).arg(&p).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("broken.aedat4"), "error names the file: {err}");
+    assert!(!err.contains("panicked"), "no panic: {err}");
+}
+
+#[test]
+fn tiny_experiment_runs_end_to_end_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("exp");
+    let run = || {
+        bin()
+            .args(["experiment", "--preset", "tiny", "--out"])
+            .arg(&out_dir)
+            .output()
+            .unwrap()
+    };
+    let first = run();
+    assert!(
+        first.status.success(),
+        "experiment failed:\n{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap()).unwrap();
+    assert!(results["wall_s"].as_f64().unwrap() > 0.0);
+    for model in ["blackin", "saul", "early_fusion", "rgb_only", "dvs_only"] {
+        for sensors in ["all", "rgb_fault", "no_dvs", "no_radar"] {
+            let cell = &results["peak_f1"][model][sensors];
+            let mean = cell["mean"].as_f64().unwrap_or_else(|| panic!("{model}/{sensors}: {cell}"));
+            assert!((0.0..=1.0).contains(&mean), "{model}/{sensors}: {mean}");
+            assert_eq!(cell["n"], 1);
+        }
+    }
+    for f in ["report.md", "pr_curriculum.png", "pr_curriculum.svg", "pr_architecture.png"] {
+        assert!(out_dir.join(f).is_file(), "{f} missing");
+    }
+    let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+    assert!(report.contains("SAUL") && report.contains("BlackIn"));
+
+    let second = run();
+    assert!(second.status.success());
+    let log = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(
+        log.matches("done before, kept").count(),
+        5,
+        "every run of a finished experiment is kept, none redone:\n{log}"
+    );
+}
