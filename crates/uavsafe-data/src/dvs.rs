@@ -19,16 +19,32 @@ pub struct AccumStats {
     pub outside_sensor: u64,
 }
 
+/// Per coarse pixel and polarity: the sum of `t − t0` (µs) and the event count, side by side so
+/// that one event touches one cache line (8-byte aligned: never split across two lines).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[repr(C, align(8))]
+struct Cell {
+    sum: u32,
+    cnt: u32,
+}
+
 /// Accumulates events into per-pixel sums and counts, then writes eq. 8 frames. Reusable: keeps
 /// its buffers between frames.
+///
+/// Sums and counts are u32, interleaved per pixel (one cache line per event). A u32 sum holds
+/// ~429 000 events of a 10 ms window in one pixel; before a sum or count would overflow, the cell
+/// is flushed into a u64 overflow plane (allocated on first use), so results are exact for any
+/// window and any number of events.
 #[derive(Debug, Clone)]
 pub struct DvsAccumulator {
     out_w: usize,
     out_h: usize,
     col: Vec<u32>,
     row: Vec<u32>,
-    sum: Vec<u64>,
-    cnt: Vec<u32>,
+    /// Positive plane, then negative plane.
+    cells: Vec<Cell>,
+    /// `[sum, count]` flushed out of `cells`; empty until a cell would overflow.
+    spill: Vec<[u64; 2]>,
 }
 
 const OUTSIDE: u32 = u32::MAX;
@@ -62,8 +78,8 @@ impl DvsAccumulator {
             out_h,
             col,
             row,
-            sum: vec![0; 2 * out_w * out_h],
-            cnt: vec![0; 2 * out_w * out_h],
+            cells: vec![Cell::default(); 2 * out_w * out_h],
+            spill: Vec::new(),
         }
     }
 
@@ -82,22 +98,34 @@ impl DvsAccumulator {
         let n = self.out_w * self.out_h;
         let win = window_us.max(0) as u64;
         let (mut used, mut outside_window) = (0u64, 0u64);
-        let (sum, cnt) = (&mut self.sum[..2 * n], &mut self.cnt[..2 * n]);
+        let cells = &mut self.cells[..2 * n];
+        let (col, row) = (&self.col[..], &self.row[..]);
         for e in events {
             let dt = e.t_us.wrapping_sub(t0) as u64;
             if dt >= win {
                 outside_window += 1;
                 continue;
             }
-            let c = self.col.get(e.x as usize).copied().unwrap_or(OUTSIDE);
-            let r = self.row.get(e.y as usize).copied().unwrap_or(OUTSIDE);
+            let c = col.get(e.x as usize).copied().unwrap_or(OUTSIDE);
+            let r = row.get(e.y as usize).copied().unwrap_or(OUTSIDE);
             if c == OUTSIDE || r == OUTSIDE {
                 continue;
             }
             let i = (r + c) as usize + if e.on { 0 } else { n };
-            if let (Some(s), Some(k)) = (sum.get_mut(i), cnt.get_mut(i)) {
-                *s += dt;
-                *k += 1;
+            if let Some(cell) = cells.get_mut(i) {
+                let s = cell.sum as u64 + dt;
+                if s <= u32::MAX as u64 && cell.cnt < u32::MAX {
+                    cell.sum = s as u32;
+                    cell.cnt += 1;
+                } else {
+                    if self.spill.is_empty() {
+                        self.spill.resize(2 * n, [0; 2]);
+                    }
+                    let sp = &mut self.spill[i];
+                    sp[0] += s;
+                    sp[1] += cell.cnt as u64 + 1;
+                    *cell = Cell::default();
+                }
                 used += 1;
             }
         }
@@ -114,19 +142,28 @@ impl DvsAccumulator {
     pub fn finish(&mut self, window_us: i64, pos: &mut [f32], neg: &mut [f32]) {
         let n = self.out_w * self.out_h;
         let inv = 1.0 / window_us.max(1) as f64;
+        let value = |s: u64, c: u64| {
+            if c == 0 {
+                0.0
+            } else {
+                (s as f64 * inv / c as f64) as f32
+            }
+        };
         for (k, out) in [pos, neg].into_iter().enumerate() {
-            let sums = &self.sum[k * n..(k + 1) * n];
-            let cnts = &self.cnt[k * n..(k + 1) * n];
-            for ((o, &s), &c) in out.iter_mut().zip(sums).zip(cnts) {
-                *o = if c == 0 {
-                    0.0
-                } else {
-                    (s as f64 * inv / c as f64) as f32
-                };
+            let cells = &self.cells[k * n..(k + 1) * n];
+            if self.spill.is_empty() {
+                for (o, c) in out.iter_mut().zip(cells) {
+                    *o = value(c.sum as u64, c.cnt as u64);
+                }
+            } else {
+                let spill = &self.spill[k * n..(k + 1) * n];
+                for ((o, c), sp) in out.iter_mut().zip(cells).zip(spill) {
+                    *o = value(sp[0] + c.sum as u64, sp[1] + c.cnt as u64);
+                }
             }
         }
-        self.sum.fill(0);
-        self.cnt.fill(0);
+        self.cells.fill(Cell::default());
+        self.spill.clear();
     }
 }
 
@@ -200,6 +237,106 @@ mod tests {
         assert_eq!(pos, vec![0.2, 0.0, 0.0, 0.5]);
         assert_eq!(neg, vec![0.0; 4]);
         assert_eq!(st.outside_sensor, 1);
+    }
+
+    /// eq. 8 straight from the definition (u64 sums), for comparison.
+    fn reference(events: &[Event], t0: i64, win: i64, w: usize, h: usize) -> (Vec<f32>, Vec<f32>) {
+        let mut sum = vec![0u64; 2 * w * h];
+        let mut cnt = vec![0u64; 2 * w * h];
+        for e in events {
+            let dt = e.t_us - t0;
+            if dt < 0 || dt >= win || e.x as usize >= w || e.y as usize >= h {
+                continue;
+            }
+            let i = e.y as usize * w + e.x as usize + if e.on { 0 } else { w * h };
+            sum[i] += dt as u64;
+            cnt[i] += 1;
+        }
+        let inv = 1.0 / win as f64;
+        let v: Vec<f32> = sum
+            .iter()
+            .zip(&cnt)
+            .map(|(&s, &c)| {
+                if c == 0 {
+                    0.0
+                } else {
+                    (s as f64 * inv / c as f64) as f32
+                }
+            })
+            .collect();
+        (v[..w * h].to_vec(), v[w * h..].to_vec())
+    }
+
+    #[test]
+    fn sums_past_u32_in_one_pixel_stay_exact() {
+        // 500 000 events of dt 9 999 in one pixel: the sum (~5.0e9 µs) passes u32::MAX.
+        let mut events = vec![ev(9_999, 1, 0, true); 500_000];
+        events.extend([ev(1_000, 1, 0, true), ev(3_000, 0, 1, false)]);
+        let (pos, neg, st) = dvs_frames(&events, 10_000, 2, 2, 1);
+        assert_eq!(st.used, 500_002);
+        let (want_pos, want_neg) = reference(&events, 0, DVS_WINDOW_US, 2, 2);
+        assert_eq!((pos.clone(), neg), (want_pos, want_neg));
+        assert!((pos[1] - 0.999_898).abs() < 1e-6, "{pos:?}");
+
+        // Across several accumulate calls, and reused after finish.
+        let mut acc = DvsAccumulator::new(2, 2, 1);
+        for _ in 0..3 {
+            acc.accumulate(&events, 0, DVS_WINDOW_US);
+        }
+        let (mut p, mut n) = (vec![0.0; 4], vec![0.0; 4]);
+        acc.finish(DVS_WINDOW_US, &mut p, &mut n);
+        let thrice = events.repeat(3);
+        assert_eq!(
+            (p.clone(), n.clone()),
+            reference(&thrice, 0, DVS_WINDOW_US, 2, 2)
+        );
+        acc.accumulate(&[ev(5_000, 0, 0, true)], 0, DVS_WINDOW_US);
+        acc.finish(DVS_WINDOW_US, &mut p, &mut n);
+        assert_eq!(p, vec![0.5, 0.0, 0.0, 0.0]);
+        assert_eq!(n, vec![0.0; 4]);
+    }
+
+    #[test]
+    fn windows_longer_than_u32_microseconds_stay_exact() {
+        let win = 10_000_000_000i64; // 10 000 s: a single dt passes u32::MAX.
+        let events = [
+            ev(9_000_000_000, 0, 0, true),
+            ev(1_000_000_000, 0, 0, true),
+            ev(5_000_000_000, 1, 0, false),
+            ev(7, 1, 0, false),
+        ];
+        let mut acc = DvsAccumulator::new(2, 1, 1);
+        assert_eq!(acc.accumulate(&events, 0, win).used, 4);
+        let (mut p, mut n) = (vec![0.0; 2], vec![0.0; 2]);
+        acc.finish(win, &mut p, &mut n);
+        let (want_p, want_n) = reference(&events, 0, win, 2, 1);
+        assert_eq!((p.clone(), n), (want_p, want_n));
+        assert_eq!(p, vec![0.5, 0.0]);
+    }
+
+    #[test]
+    fn random_events_match_the_definition_exactly() {
+        // A small LCG: events over and around the window, some outside the sensor.
+        let mut s = 0x1234_5678_9abc_def0u64;
+        let mut next = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 33) as i64
+        };
+        let (w, h) = (37, 23);
+        let events: Vec<Event> = (0..50_000)
+            .map(|_| {
+                ev(
+                    next() % 14_000 - 2_000,
+                    (next() % 40) as u16,
+                    (next() % 25) as u16,
+                    next() % 2 == 0,
+                )
+            })
+            .collect();
+        let (pos, neg, _) = dvs_frames(&events, 10_000, w, h, 1);
+        assert_eq!((pos, neg), reference(&events, 0, DVS_WINDOW_US, w, h));
     }
 
     #[test]

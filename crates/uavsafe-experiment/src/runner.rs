@@ -240,11 +240,8 @@ fn ensure_data(
         seed: ctx.plan.sim.seed,
         ..uavsafe_sim::SimOptions::default()
     };
-    let done = std::sync::Mutex::new(Vec::new());
-    uavsafe_sim::simulate_dataset(&opts, &|p: uavsafe_sim::SimProgress| {
-        done.lock().expect("no panics while locked").push(p)
-    })?;
-    let n = done.into_inner().map(|v| v.len()).unwrap_or(0);
+    let summary = uavsafe_sim::simulate_dataset(&opts, &|_| {})?;
+    let n = summary.simulated.len() + summary.skipped.len();
     let _ = on_event(Event::Sim { done: n, total: n });
     Ok(dir)
 }

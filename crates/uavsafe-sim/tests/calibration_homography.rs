@@ -1,0 +1,145 @@
+//! The calibration recording end to end: simulate `calibration/` alone, fit the radar → image
+//! homography from it with `uavsafe_data::calibration::calibrate_from_recording`, and check the
+//! physics: the reflector correspondences reproject within a few pixels, and floor points at
+//! heights the fit never saw project (eq. 9 + M) within a few pixels of where the simulator's
+//! camera (intrinsics and mount of `recording.toml`) sees them.
+
+use std::time::Instant;
+
+use uavsafe_data::calibration::{calibrate_from_recording, fit, reflector_correspondences};
+use uavsafe_data::{Recording, RecordingMeta};
+use uavsafe_sensors::Detection;
+use uavsafe_sensors::camera::{Intrinsics, Mount};
+use uavsafe_sim::calibration::{HEIGHTS_M, NAME, SPOTS_M};
+use uavsafe_sim::{SimOptions, simulate_dataset};
+
+/// What a level radar at `m.radar_offset_m` measures for the floor point (x, y) below a camera at
+/// height `h`: slant range and azimuth asin(x_r / r) (the direction cosine along the array).
+fn ideal_detection(m: &Mount, x: f64, y: f64, h: f64) -> Detection {
+    let o = m.radar_offset_m;
+    let p = [x - o[0], y - o[1], -h - o[2]];
+    let r = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+    Detection {
+        t_us: 0,
+        frame: 0,
+        range_m: r as f32,
+        azimuth_rad: (p[0] / r).asin() as f32,
+        doppler_mps: 0.0,
+        snr_db: 30.0,
+    }
+}
+
+#[test]
+fn calibration_recording_gives_a_homography_that_holds_at_unseen_heights() {
+    let t0 = Instant::now();
+    let dir = tempfile::tempdir().unwrap();
+    let hold_s = 0.1; // 3 radar frames per spot: 72 correspondences.
+    let opts = SimOptions {
+        out: dir.path().to_path_buf(),
+        only: Some(vec![]),
+        calibration: true,
+        calibration_hold_s: hold_s,
+        threads: 1,
+        ..SimOptions::default()
+    };
+    let summary = simulate_dataset(&opts, &|_| {}).unwrap();
+    assert_eq!(summary.simulated.len(), 1, "{summary:?}");
+    let rec = dir.path().join(NAME);
+    let t_sim = t0.elapsed().as_secs_f64();
+
+    let (cal, warnings) = calibrate_from_recording(&rec, true).unwrap();
+    let segments = HEIGHTS_M.len() * SPOTS_M.len();
+    println!(
+        "simulated in {t_sim:.1} s; {} correspondences, reprojection median {:.3} px, max {:.3} px; \
+         {} rows unmatched",
+        cal.correspondences,
+        cal.reprojection_px_median,
+        cal.reprojection_px_max,
+        warnings.len()
+    );
+    for w in &warnings {
+        println!("  {w}");
+    }
+    // Every reflector row (3 per spot) but at most a couple is matched to a detection.
+    assert!(
+        cal.correspondences + 2 >= 3 * segments,
+        "{} of {} rows matched: {warnings:?}",
+        cal.correspondences,
+        3 * segments
+    );
+    assert!(
+        cal.reprojection_px_median < 2.0,
+        "median {}",
+        cal.reprojection_px_median
+    );
+    // Max: the last reflector row of a height's last spot can fall after the segment's last
+    // altimeter reading, and the altitude is then interpolated towards the next height (the
+    // simulated drone jumps between heights): up to ~0.16 m wrong, ~5 px. See below.
+    assert!(
+        cal.reprojection_px_max < 7.0,
+        "max {}",
+        cal.reprojection_px_max
+    );
+
+    // Without the rows whose altitude was interpolated across a height change, what is left is
+    // the radar's range quantisation (0.18 m bins).
+    let r = Recording::open(&rec).unwrap();
+    let (corr, _) = reflector_correspondences(&r).unwrap();
+    let clean: Vec<_> = corr
+        .iter()
+        .copied()
+        .filter(|c| HEIGHTS_M.iter().any(|h| (c.height_m - h).abs() < 0.05))
+        .collect();
+    let meta = r.meta();
+    let tight = fit(&clean, &meta.intrinsics, &meta.mount, true, "clean").unwrap();
+    println!(
+        "without {} rows of interpolated altitude: median {:.3} px, max {:.3} px",
+        corr.len() - clean.len(),
+        tight.reprojection_px_median,
+        tight.reprojection_px_max
+    );
+    assert!(clean.len() + 4 >= corr.len());
+    assert!(
+        tight.reprojection_px_max < 5.0,
+        "max {}",
+        tight.reprojection_px_max
+    );
+
+    // The camera the simulator rendered with, from the recording's recording.toml.
+    let meta = RecordingMeta::load(&rec.join("recording.toml")).unwrap();
+    let (k, m): (Intrinsics, Mount) = (meta.intrinsics, meta.mount);
+    assert_eq!(cal.intrinsics, k);
+    let proj = cal.projector(meta.radar.d_max_m);
+
+    // Floor points that are no calibration spot, at heights between and beyond the fitted ones.
+    let mut worst = 0.0f64;
+    for h in [1.25, 1.75, 2.25, 3.0] {
+        assert!(!HEIGHTS_M.contains(&h));
+        for (x, y) in [(0.5, 4.5), (-1.2, 5.5), (1.5, 7.0), (-0.4, 9.0), (0.0, 4.0)] {
+            let Some(want) = m.project_body(&k, [x, y, -h]).filter(|uv| k.contains(*uv)) else {
+                continue;
+            };
+            let col = proj
+                .project(&ideal_detection(&m, x, y, h), h)
+                .unwrap_or_else(|| panic!("h {h} ({x}, {y}): not projected"));
+            let err = (col.u - want[0]).hypot(col.v_floor - want[1]);
+            println!(
+                "h {h:.2} m, floor ({x:+.1}, {y:.1}) m: camera ({:.1}, {:.1}) px, radar + M \
+                 ({:.1}, {:.1}) px, error {err:.2} px",
+                want[0], want[1], col.u, col.v_floor
+            );
+            // The column stands on the floor point and rises towards the image top.
+            assert!(col.v_top < col.v_floor, "{col:?}");
+            assert!(
+                (col.depth_m - (y - m.radar_offset_m[1])).abs() < 1e-3,
+                "{col:?}"
+            );
+            worst = worst.max(err);
+        }
+    }
+    println!(
+        "held-out floor points: worst error {worst:.2} px; total {:.1} s",
+        t0.elapsed().as_secs_f64()
+    );
+    assert!(worst < 2.0, "held-out worst {worst} px");
+}
