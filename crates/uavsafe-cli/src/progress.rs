@@ -73,7 +73,8 @@ impl TrainBar {
                     phase_name(e.phase),
                     e.epoch + 1,
                     e.train_loss,
-                    e.val_loss.map_or(String::new(), |v| format!(", val loss {v:.5}"))
+                    e.val_loss
+                        .map_or(String::new(), |v| format!(", val loss {v:.5}"))
                 );
             }
         }

@@ -10,7 +10,9 @@ fn bin() -> Command {
 }
 
 fn shared(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data")
+        .join(rel)
 }
 
 fn json_of(out: &std::process::Output) -> serde_json::Value {
@@ -51,9 +53,14 @@ fn inspect_real_ti_uart_capture() {
     // The capture is an SDK 3.x out-of-box-demo log of 101 frames (DESIGN.md §9).
     assert_eq!(j["sdk"], 3);
     assert_eq!(j["frames"], 101);
-    // Its expected-values CSV has one row per detected object.
+    // Its expected-values CSV (decoded by another program) has one row per detected object
+    // after the header, and a `# Frame ...` comment line before each frame.
     let csv = std::fs::read_to_string(shared("radar/xwr16xx_sdk3_uart.expected.csv")).unwrap();
-    let objects = csv.lines().skip(1).filter(|l| !l.trim().is_empty()).count();
+    let objects = csv
+        .lines()
+        .skip(1)
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .count();
     assert_eq!(j["points"].as_u64().unwrap() as usize, objects);
 }
 
@@ -87,17 +94,25 @@ fn tiny_experiment_runs_end_to_end_and_resumes() {
         String::from_utf8_lossy(&first.stderr)
     );
     let results: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap())
+            .unwrap();
     assert!(results["wall_s"].as_f64().unwrap() > 0.0);
     for model in ["blackin", "saul", "early_fusion", "rgb_only", "dvs_only"] {
         for sensors in ["all", "rgb_fault", "no_dvs", "no_radar"] {
             let cell = &results["peak_f1"][model][sensors];
-            let mean = cell["mean"].as_f64().unwrap_or_else(|| panic!("{model}/{sensors}: {cell}"));
+            let mean = cell["mean"]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{model}/{sensors}: {cell}"));
             assert!((0.0..=1.0).contains(&mean), "{model}/{sensors}: {mean}");
             assert_eq!(cell["n"], 1);
         }
     }
-    for f in ["report.md", "pr_curriculum.png", "pr_curriculum.svg", "pr_architecture.png"] {
+    for f in [
+        "report.md",
+        "pr_curriculum.png",
+        "pr_curriculum.svg",
+        "pr_architecture.png",
+    ] {
         assert!(out_dir.join(f).is_file(), "{f} missing");
     }
     let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();

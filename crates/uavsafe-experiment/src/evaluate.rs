@@ -47,12 +47,19 @@ pub fn evaluate_model(
         None => manifest.recordings.iter().map(|e| e.name.clone()).collect(),
     };
     if names.is_empty() {
-        return Err(ExperimentError::Plan(format!("{}: no recordings to evaluate", data.display())));
+        return Err(ExperimentError::Plan(format!(
+            "{}: no recordings to evaluate",
+            data.display()
+        )));
     }
     let h = state.config.model.height;
     let downscale = (0..=8u32)
         .find(|&s| s > 0 && 260 / s as usize == h)
-        .ok_or_else(|| ExperimentError::Plan(format!("the model's input height {h} is not 260 / an integer")))?;
+        .ok_or_else(|| {
+            ExperimentError::Plan(format!(
+                "the model's input height {h} is not 260 / an integer"
+            ))
+        })?;
     let mut quiet = |_: Event<'_>| ControlFlow::Continue(());
     let calibration = ensure_calibration(data, scratch, &mut quiet)?;
     let paths: Vec<PathBuf> = names.iter().map(|n| data.join(n)).collect();
@@ -60,7 +67,12 @@ pub fn evaluate_model(
         dir: scratch.join("cache"),
         dtype: CacheDtype::U8,
     };
-    let test = FrameDataset::new(&paths, TensorSpec { downscale }, calibration.as_ref(), Some(&cache))?;
+    let test = FrameDataset::new(
+        &paths,
+        TensorSpec { downscale },
+        calibration.as_ref(),
+        Some(&cache),
+    )?;
     let preds = predict_all(model, backend, &test, sets)?;
     let mut sensors = BTreeMap::new();
     for (key, p) in &preds.sensors {

@@ -30,8 +30,8 @@ use uavsafe_data::{DatasetManifest, Recording};
 use uavsafe_eval::report::SampleFrame;
 use uavsafe_eval::{FoldData, Results, RunResult};
 use uavsafe_nn::{
-    BackendConfig, ModelConfig, Progress, SampleSource, SqueezeNetVersion, TrainConfig, TrainSample,
-    checkpoint,
+    BackendConfig, ModelConfig, Progress, SampleSource, SqueezeNetVersion, TrainConfig,
+    TrainSample, checkpoint,
 };
 
 use crate::error::ExperimentError;
@@ -131,7 +131,8 @@ pub fn run(
             fold.train.len(),
             fold.test.join(", ")
         )));
-        let paths = |names: &[String]| -> Vec<PathBuf> { names.iter().map(|n| data_dir.join(n)).collect() };
+        let paths =
+            |names: &[String]| -> Vec<PathBuf> { names.iter().map(|n| data_dir.join(n)).collect() };
         let mut datasets: Option<(FrameDataset, FrameDataset)> = None;
         for &model in &ctx.plan.models {
             for &seed in &ctx.plan.seeds {
@@ -155,14 +156,26 @@ pub fn run(
                 }
                 if datasets.is_none() {
                     let _ = on_event(Event::Stage(format!("indexing fold {}", fold.name)));
-                    let train = FrameDataset::new(&paths(&fold.train), spec, calibration.as_ref(), Some(&cache))?;
-                    let test = FrameDataset::new(&paths(&fold.test), spec, calibration.as_ref(), Some(&cache))?;
+                    let train = FrameDataset::new(
+                        &paths(&fold.train),
+                        spec,
+                        calibration.as_ref(),
+                        Some(&cache),
+                    )?;
+                    let test = FrameDataset::new(
+                        &paths(&fold.test),
+                        spec,
+                        calibration.as_ref(),
+                        Some(&cache),
+                    )?;
                     datasets = Some((train, test));
                 }
                 let (train, test) = datasets.as_ref().expect("set just above");
                 let config = train_config(ctx, model, seed, train)?;
-                let model_path = train_or_resume(&config, train, &run_dir, &ctx.revision, on_event)?;
-                let predictions = predict_all(&model_path, &ctx.backend, test, &ctx.plan.sensor_sets)?;
+                let model_path =
+                    train_or_resume(&config, train, &run_dir, &ctx.revision, on_event)?;
+                let predictions =
+                    predict_all(&model_path, &ctx.backend, test, &ctx.plan.sensor_sets)?;
                 write_json_atomic(&pred_path, &predictions)?;
             }
         }
@@ -263,16 +276,23 @@ pub fn ensure_calibration(
     if !rec.exists() {
         return Ok(None);
     }
-    let _ = on_event(Event::Stage(format!("estimating the radar homography from {}", rec.display())));
+    let _ = on_event(Event::Stage(format!(
+        "estimating the radar homography from {}",
+        rec.display()
+    )));
     let (cal, warnings) = uavsafe_data::calibration::calibrate_from_recording(&rec, true)?;
     for w in warnings {
         let _ = on_event(Event::Stage(format!("calibration: {w}")));
     }
+    fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
     cal.save(&out.join("calibration.toml"))?;
     Ok(Some(cal))
 }
 
-fn make_folds(plan: &ExperimentPlan, manifest: &DatasetManifest) -> Result<Vec<Fold>, ExperimentError> {
+fn make_folds(
+    plan: &ExperimentPlan,
+    manifest: &DatasetManifest,
+) -> Result<Vec<Fold>, ExperimentError> {
     Ok(match plan.folds {
         FoldPlan::Paper => uavsafe_data::folds::paper_folds(manifest)?,
         FoldPlan::Quick => vec![uavsafe_data::folds::quick_split(manifest, usize::MAX)?],
@@ -342,7 +362,10 @@ pub(crate) fn predict_all(
     let mut out = RunPredictions {
         truths: Vec::with_capacity(test.len()),
         frames: Vec::with_capacity(test.len()),
-        sensors: sets.iter().map(|s| (s.key().to_string(), Vec::new())).collect(),
+        sensors: sets
+            .iter()
+            .map(|s| (s.key().to_string(), Vec::new()))
+            .collect(),
     };
     const BATCH: usize = 32;
     let mut start = 0;
@@ -426,7 +449,11 @@ fn aggregate(ctx: &Context, folds: &[Fold], wall_s: f64) -> Result<Results, Expe
 }
 
 /// A few test frames of the first fold with SAUL's boxes (all sensors and RGB fault) and the truth.
-fn sample_frames(ctx: &Context, data: &Path, folds: &[Fold]) -> Result<Vec<SampleFrame>, ExperimentError> {
+fn sample_frames(
+    ctx: &Context,
+    data: &Path,
+    folds: &[Fold],
+) -> Result<Vec<SampleFrame>, ExperimentError> {
     let model = if ctx.plan.models.contains(&ModelKind::Saul) {
         ModelKind::Saul
     } else {
@@ -445,8 +472,12 @@ fn sample_frames(ctx: &Context, data: &Path, folds: &[Fold]) -> Result<Vec<Sampl
         .join(format!("seed-{seed}"))
         .join(&fold.name);
     let preds = read_predictions(&run.join("predictions.json"))?;
-    let present: Vec<usize> = (0..preds.truths.len()).filter(|&i| preds.truths[i].present).collect();
-    let absent: Vec<usize> = (0..preds.truths.len()).filter(|&i| !preds.truths[i].present).collect();
+    let present: Vec<usize> = (0..preds.truths.len())
+        .filter(|&i| preds.truths[i].present)
+        .collect();
+    let absent: Vec<usize> = (0..preds.truths.len())
+        .filter(|&i| !preds.truths[i].present)
+        .collect();
     let mut picks: Vec<usize> = Vec::new();
     for k in 1..=3 {
         if let Some(&i) = present.get(present.len() * k / 4) {
@@ -525,7 +556,9 @@ fn notes(ctx: &Context, data: &Path, calibration: Option<&Calibration>) -> Vec<S
             "Radar homography: reprojection error median {:.2} px, max {:.2} px.",
             c.reprojection_px_median, c.reprojection_px_max
         )),
-        None => n.push("No radar calibration was found: the radar channel is zero in every tensor.".into()),
+        None => n.push(
+            "No radar calibration was found: the radar channel is zero in every tensor.".into(),
+        ),
     }
     n
 }

@@ -55,7 +55,11 @@ impl Intrinsics {
 
     /// The ray (camera coordinates, z = 1) through pixel `(u, v)`.
     pub fn unproject(&self, uv: [f64; 2]) -> [f64; 3] {
-        [(uv[0] - self.cx) / self.fx, (uv[1] - self.cy) / self.fy, 1.0]
+        [
+            (uv[0] - self.cx) / self.fx,
+            (uv[1] - self.cy) / self.fy,
+            1.0,
+        ]
     }
 
     /// `true` when `(u, v)` lies inside the image.
@@ -135,7 +139,10 @@ mod tests {
             ..Mount::default()
         };
         let uv = m.project_body(&k, [0.0, 5.0, -2.0]).unwrap();
-        assert!((uv[0] - 173.0).abs() < 1e-9 && (uv[1] - 130.0).abs() < 1e-9, "{uv:?}");
+        assert!(
+            (uv[0] - 173.0).abs() < 1e-9 && (uv[1] - 130.0).abs() < 1e-9,
+            "{uv:?}"
+        );
         // Points below the axis appear lower in the image (y down).
         let uv2 = m.project_body(&k, [0.0, 4.0, -2.0]).unwrap();
         assert!(uv2[1] > 130.0);

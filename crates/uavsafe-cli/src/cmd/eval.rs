@@ -62,11 +62,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string(&e)?);
     } else {
-        println!("{} on {} frames of {}", e.model, e.frames, e.recordings.join(", "));
+        println!(
+            "{} on {} frames of {}",
+            e.model,
+            e.frames,
+            e.recordings.join(", ")
+        );
         for (k, s) in &e.sensors {
             println!(
                 "{k:>20}: peak F1 {:.3} (threshold {:.3}, P {:.3}, R {:.3}), AP {:.3}",
-                s.peak_f1.f1, s.peak_f1.threshold, s.peak_f1.precision, s.peak_f1.recall, s.average_precision
+                s.peak_f1.f1,
+                s.peak_f1.threshold,
+                s.peak_f1.precision,
+                s.peak_f1.recall,
+                s.average_precision
             );
         }
     }

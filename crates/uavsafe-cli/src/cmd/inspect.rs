@@ -104,7 +104,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 fn is_aedat(p: &Path) -> anyhow::Result<bool> {
     let mut head = [0u8; 12];
     let mut f = std::fs::File::open(p).with_context(|| format!("{}: cannot open", p.display()))?;
-    let n = f.read(&mut head).with_context(|| format!("{}: cannot read", p.display()))?;
+    let n = f
+        .read(&mut head)
+        .with_context(|| format!("{}: cannot read", p.display()))?;
     Ok(head[..n].starts_with(b"#!AER-DAT4"))
 }
 
@@ -157,7 +159,9 @@ fn print_aedat(name: &str, s: &AedatSummary) {
         None => println!("  events: {}", s.events),
     }
     match span_s {
-        Some(t) if s.frames > 1 => println!("  frames: {} ({:.1} FPS)", s.frames, s.frames as f64 / t),
+        Some(t) if s.frames > 1 => {
+            println!("  frames: {} ({:.1} FPS)", s.frames, s.frames as f64 / t)
+        }
         _ => println!("  frames: {}", s.frames),
     }
     println!("  imu samples: {}, triggers: {}", s.imu, s.triggers);

@@ -38,8 +38,14 @@ fn parse_range(s: &str) -> anyhow::Result<std::ops::Range<usize>> {
     let (a, b) = s
         .split_once("..")
         .with_context(|| format!("--frames {s:?}: expected A..B"))?;
-    let a: usize = a.trim().parse().with_context(|| format!("--frames {s:?}: A is not a number"))?;
-    let b: usize = b.trim().parse().with_context(|| format!("--frames {s:?}: B is not a number"))?;
+    let a: usize = a
+        .trim()
+        .parse()
+        .with_context(|| format!("--frames {s:?}: A is not a number"))?;
+    let b: usize = b
+        .trim()
+        .parse()
+        .with_context(|| format!("--frames {s:?}: B is not a number"))?;
     anyhow::ensure!(a < b, "--frames {s:?}: expected A < B");
     Ok(a..b)
 }
@@ -68,7 +74,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )?;
     match (args.frame, &args.frames) {
         (Some(n), None) => {
-            anyhow::ensure!(n < ds.len(), "--frame {n}: the recording has {} frames", ds.len());
+            anyhow::ensure!(
+                n < ds.len(),
+                "--frame {n}: the recording has {} frames",
+                ds.len()
+            );
             uavsafe_data::preview::preview_png(&ds.get(n)?, &args.out)?;
         }
         (None, Some(r)) => {

@@ -60,7 +60,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 pb.inc(1);
                 pb.println(format!("{name}: complete already, kept"));
             }
-            SimProgress::Advanced { name, t_s, duration_s } => {
+            SimProgress::Advanced {
+                name,
+                t_s,
+                duration_s,
+            } => {
                 pb.set_message(format!("{name} {t_s:.1}/{duration_s:.0} s"));
             }
             SimProgress::Finished { name, .. } => {

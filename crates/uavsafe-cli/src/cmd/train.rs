@@ -66,7 +66,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(r) => r,
         None => manifest.recordings.iter().map(|e| e.name.clone()).collect(),
     };
-    anyhow::ensure!(!names.is_empty(), "{}: no recordings to train on", args.data.display());
+    anyhow::ensure!(
+        !names.is_empty(),
+        "{}: no recordings to train on",
+        args.data.display()
+    );
     let h = config.model.height;
     let downscale = (1..=8u32)
         .find(|&s| 260 / s as usize == h && 346 / s as usize == config.model.width)
@@ -79,20 +83,32 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             )
         })?;
     let mut quiet = |_: uavsafe_experiment::Event<'_>| ControlFlow::Continue(());
-    let calibration = uavsafe_experiment::runner::ensure_calibration(&args.data, &args.out, &mut quiet)?;
+    let calibration =
+        uavsafe_experiment::runner::ensure_calibration(&args.data, &args.out, &mut quiet)?;
     if calibration.is_none() {
-        eprintln!("warning: no calibration.toml or calibration/ recording in the dataset: the radar channel is zero");
+        eprintln!(
+            "warning: no calibration.toml or calibration/ recording in the dataset: the radar channel is zero"
+        );
     }
     let paths: Vec<PathBuf> = names.iter().map(|n| args.data.join(n)).collect();
     let cache = CacheConfig {
         dir: args.out.join("cache"),
         dtype: CacheDtype::U8,
     };
-    let ds = FrameDataset::new(&paths, TensorSpec { downscale }, calibration.as_ref(), Some(&cache))?;
+    let ds = FrameDataset::new(
+        &paths,
+        TensorSpec { downscale },
+        calibration.as_ref(),
+        Some(&cache),
+    )?;
     for w in ds.warnings() {
         eprintln!("warning: {w}");
     }
-    eprintln!("training on {} frames of {} recordings", ds.len(), names.len());
+    eprintln!(
+        "training on {} frames of {} recordings",
+        ds.len(),
+        names.len()
+    );
     let source = DatasetSource::new(&ds);
     let mut bar = TrainBar::new("");
     let mut progress = |p: &uavsafe_nn::Progress| {
@@ -102,7 +118,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let report = if args.resume {
         uavsafe_nn::resume(&args.out, &source, None, &mut progress)?
     } else {
-        uavsafe_nn::train(&config, &source, None, &args.out, &crate::revision(), &mut progress)?
+        uavsafe_nn::train(
+            &config,
+            &source,
+            None,
+            &args.out,
+            &crate::revision(),
+            &mut progress,
+        )?
     };
     match report.model_dir {
         Some(m) => eprintln!("final model in {}", m.display()),
