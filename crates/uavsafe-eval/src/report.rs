@@ -22,12 +22,14 @@ use crate::pr::PrCurve;
 /// Model names in report order: the paper's two curricula, then the architecture ablations.
 pub const MODELS: [&str; 5] = ["blackin", "saul", "early_fusion", "rgb_only", "dvs_only"];
 /// Sensor sets and conditions in report order (others follow alphabetically).
-pub const SENSOR_SETS: [&str; 8] = [
+pub const SENSOR_SETS: [&str; 10] = [
     "all",
     "rgb_fault",
     "no_dvs",
     "no_radar",
     "rgb_fault_no_radar",
+    "rgb_fault_no_dvs",
+    "no_dvs_no_radar",
     "rgb_frozen",
     "low_light",
     "lens_dirt",
@@ -368,6 +370,8 @@ pub fn display_sensors(key: &str) -> String {
         "no_dvs" => "No DVS".to_owned(),
         "no_radar" => "No radar".to_owned(),
         "rgb_fault_no_radar" => "RGB fault + no radar".to_owned(),
+        "rgb_fault_no_dvs" => "RGB fault + no DVS".to_owned(),
+        "no_dvs_no_radar" => "No DVS + no radar".to_owned(),
         "rgb_frozen" => "RGB frozen".to_owned(),
         "low_light" => "Low light".to_owned(),
         "lens_dirt" => "Lens dirt".to_owned(),

@@ -174,11 +174,11 @@ impl ExperimentPlan {
                     .map(String::from)
                     .to_vec(),
                 ),
-                duration_s: 7.0,
+                duration_s: 6.0,
                 seed: 1,
             },
             downscale: 4,
-            epochs_box: 5,
+            epochs_box: 4,
             epochs_presence: 2,
             batch_size: 32,
             learning_rate: 5e-4,
