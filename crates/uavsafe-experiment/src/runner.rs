@@ -30,8 +30,7 @@ use uavsafe_data::{DatasetManifest, Recording};
 use uavsafe_eval::report::SampleFrame;
 use uavsafe_eval::{FoldData, Results, RunResult};
 use uavsafe_nn::{
-    BackendConfig, ModelConfig, Progress, SampleSource, SqueezeNetVersion, TrainConfig,
-    TrainSample, checkpoint,
+    BackendConfig, ModelConfig, Progress, SqueezeNetVersion, TrainConfig, TrainSample, checkpoint,
 };
 
 use crate::error::ExperimentError;
@@ -358,7 +357,6 @@ pub(crate) fn predict_all(
 ) -> Result<RunPredictions, ExperimentError> {
     let device = backend.device()?;
     let model = uavsafe_nn::load_model(model_dir, &device)?;
-    let source = DatasetSource::new(test);
     let mut out = RunPredictions {
         truths: Vec::with_capacity(test.len()),
         frames: Vec::with_capacity(test.len()),
@@ -369,13 +367,19 @@ pub(crate) fn predict_all(
     };
     const BATCH: usize = 32;
     let mut start = 0;
-    while start < source.len() {
-        let end = (start + BATCH).min(source.len());
+    while start < test.len() {
+        let end = (start + BATCH).min(test.len());
         let mut base: Vec<TrainSample> = Vec::with_capacity(end - start);
         for i in start..end {
             let s = test.get(i)?;
-            out.frames.push((s.recording.clone(), s.frame));
-            base.push(source.get(i)?);
+            out.frames.push((s.recording, s.frame));
+            base.push(TrainSample {
+                tensor: s.tensor,
+                height: s.height,
+                width: s.width,
+                present: s.present,
+                bbox: s.bbox,
+            });
         }
         for s in &base {
             out.truths.push(uavsafe_eval::Truth {
