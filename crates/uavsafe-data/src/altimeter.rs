@@ -44,6 +44,22 @@ impl Altimeter {
         Some(a.height_m as f64 + w * (b.height_m as f64 - a.height_m as f64))
     }
 
+    /// Lowest and highest height among the samples in `[t0_us, t1_us]` plus the samples just
+    /// outside it on either side (so that a jump between two samples that bracket the window
+    /// counts), or `None` without samples.
+    pub fn range_around(&self, t0_us: i64, t1_us: i64) -> Option<(f64, f64)> {
+        let s = &self.samples;
+        if s.is_empty() {
+            return None;
+        }
+        let lo = s.partition_point(|a| a.t_us < t0_us).saturating_sub(1);
+        let hi = (s.partition_point(|a| a.t_us <= t1_us) + 1).min(s.len());
+        let heights = s[lo..hi].iter().map(|a| a.height_m as f64);
+        let min = heights.clone().fold(f64::INFINITY, f64::min);
+        let max = heights.fold(f64::NEG_INFINITY, f64::max);
+        Some((min, max))
+    }
+
     /// Intervals `(t_start, t_end)` between consecutive samples longer than `max_gap_us`.
     pub fn gaps(&self, max_gap_us: i64) -> Vec<(i64, i64)> {
         self.samples
@@ -72,5 +88,20 @@ mod tests {
         assert_eq!(a.height_at(1_050_000), Some(1.5));
         assert_eq!(a.gaps(500_000), vec![(50_000, 2_050_000)]);
         assert_eq!(Altimeter::default().height_at(0), None);
+    }
+
+    #[test]
+    fn range_around_includes_the_bracketing_samples() {
+        let a = Altimeter::new(vec![
+            s(0, 1.0),
+            s(50_000, 1.0),
+            s(100_000, 1.5),
+            s(150_000, 1.5),
+        ]);
+        assert_eq!(a.range_around(0, 40_000), Some((1.0, 1.0)));
+        // No sample inside (60 ms, 90 ms), but the jump between its neighbours counts.
+        assert_eq!(a.range_around(60_000, 90_000), Some((1.0, 1.5)));
+        assert_eq!(a.range_around(110_000, 140_000), Some((1.5, 1.5)));
+        assert_eq!(Altimeter::default().range_around(0, 1), None);
     }
 }

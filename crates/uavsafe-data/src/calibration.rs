@@ -6,7 +6,10 @@
 //! (the simulator writes one) with `reflector.csv` `t_us,x_m,y_m,u_px,v_px`: the true floor
 //! position of a corner reflector in the body frame (x right, y forward) and its image position;
 //! each row is matched to the detection of the radar frame nearest in time whose range is nearest
-//! the expected slant range (within [`REFLECTOR_GATE_M`]).
+//! the expected slant range (within [`REFLECTOR_GATE_M`]). The fit assumes a hovering drone: a row
+//! whose two altimeter samples either side (those its height is interpolated from) differ by more
+//! than [`HOVER_TOLERANCE_M`] is skipped (the drone is climbing or descending, so the height at the
+//! radar frame's time is not known well enough).
 
 use std::path::Path;
 
@@ -27,6 +30,10 @@ pub const REFLECTOR_FILE: &str = "reflector.csv";
 pub const MIN_CORRESPONDENCES: usize = 8;
 /// Largest |measured − expected range| for a reflector match, metres (3 range bins).
 pub const REFLECTOR_GATE_M: f64 = 0.54;
+/// Largest altitude spread around a reflector row for the drone to count as hovering, metres: ten
+/// times the centimetre noise of a laser/ultrasonic altimeter, far below the 0.5 m steps between
+/// calibration heights.
+pub const HOVER_TOLERANCE_M: f64 = 0.10;
 
 fn default_true() -> bool {
     true
@@ -234,6 +241,15 @@ pub fn reflector_correspondences(
             ));
             continue;
         };
+        if let Some((lo, hi)) = rec.altimeter().range_around(t, t)
+            && hi - lo > HOVER_TOLERANCE_M
+        {
+            warnings.push(format!(
+                "{}:{line}: altitude spans {lo:.2}–{hi:.2} m around this row (not hovering); row skipped",
+                path.display()
+            ));
+            continue;
+        }
         let hr = h + off[2];
         let expected = ((x - off[0]).powi(2) + (y - off[1]).powi(2) + hr * hr).sqrt();
         let dets = rec.detections();

@@ -6,7 +6,7 @@
 
 use std::time::Instant;
 
-use uavsafe_data::calibration::{calibrate_from_recording, fit, reflector_correspondences};
+use uavsafe_data::calibration::{calibrate_from_recording, reflector_correspondences};
 use uavsafe_data::{Recording, RecordingMeta};
 use uavsafe_sensors::Detection;
 use uavsafe_sensors::camera::{Intrinsics, Mount};
@@ -60,9 +60,12 @@ fn calibration_recording_gives_a_homography_that_holds_at_unseen_heights() {
     for w in &warnings {
         println!("  {w}");
     }
-    // Every reflector row (3 per spot) but at most a couple is matched to a detection.
+    // Every reflector row (3 per spot) is matched but those next to a height change: the simulated
+    // drone jumps between heights, so the rows whose altimeter readings straddle a jump are
+    // skipped as "not hovering" (at most a couple per change of height).
+    let height_changes = HEIGHTS_M.len() - 1;
     assert!(
-        cal.correspondences + 2 >= 3 * segments,
+        cal.correspondences + 2 * height_changes >= 3 * segments,
         "{} of {} rows matched: {warnings:?}",
         cal.correspondences,
         3 * segments
@@ -72,37 +75,19 @@ fn calibration_recording_gives_a_homography_that_holds_at_unseen_heights() {
         "median {}",
         cal.reprojection_px_median
     );
-    // Max: the last reflector row of a height's last spot can fall after the segment's last
-    // altimeter reading, and the altitude is then interpolated towards the next height (the
-    // simulated drone jumps between heights): up to ~0.16 m wrong, ~5 px. See below.
+    // What is left is the radar's range quantisation (0.18 m bins) and angle noise.
     assert!(
-        cal.reprojection_px_max < 7.0,
+        cal.reprojection_px_max < 5.0,
         "max {}",
         cal.reprojection_px_max
     );
-
-    // Without the rows whose altitude was interpolated across a height change, what is left is
-    // the radar's range quantisation (0.18 m bins).
+    // Every kept row has the altitude of one of the plan's heights (none interpolated across a jump).
     let r = Recording::open(&rec).unwrap();
     let (corr, _) = reflector_correspondences(&r).unwrap();
-    let clean: Vec<_> = corr
-        .iter()
-        .copied()
-        .filter(|c| HEIGHTS_M.iter().any(|h| (c.height_m - h).abs() < 0.05))
-        .collect();
-    let meta = r.meta();
-    let tight = fit(&clean, &meta.intrinsics, &meta.mount, true, "clean").unwrap();
-    println!(
-        "without {} rows of interpolated altitude: median {:.3} px, max {:.3} px",
-        corr.len() - clean.len(),
-        tight.reprojection_px_median,
-        tight.reprojection_px_max
-    );
-    assert!(clean.len() + 4 >= corr.len());
     assert!(
-        tight.reprojection_px_max < 5.0,
-        "max {}",
-        tight.reprojection_px_max
+        corr.iter()
+            .all(|c| HEIGHTS_M.iter().any(|h| (c.height_m - h).abs() < 0.05)),
+        "{corr:?}"
     );
 
     // The camera the simulator rendered with, from the recording's recording.toml.
