@@ -3,13 +3,15 @@
 channels 3-5, box head 1x1 conv -> Linear -> ReLU -> Linear(4) -> sigmoid), berHu loss with the
 batch-max c, Adam(lr 5e-5, eps 1e-8), timed phase-1 training steps on random inputs.
 
-Prints one JSON line with the keys of BenchResult: backend, batch, height, width, steps, samples_per_s.
+Prints one JSON line with the keys of BenchResult: backend, batch, height, width, steps, samples_per_s,
+peak_rss_mb (peak resident memory of the process).
 
 Usage: bench/torch_train.py [--batch 16] [--height 260] [--width 346] [--steps 5] [--threads 2]
 Needs torch (e.g. the venv that scripts/make_squeezenet_fixture.py makes).
 """
 import argparse
 import json
+import resource
 import time
 
 import torch
@@ -103,7 +105,9 @@ def main():
         if step > 0:
             timed += time.perf_counter() - t0
     print(json.dumps({"backend": f"torch-cpu-{a.threads}threads", "batch": a.batch, "height": a.height,
-                      "width": a.width, "steps": a.steps, "samples_per_s": a.batch * a.steps / timed}))
+                      "width": a.width, "steps": a.steps, "samples_per_s": a.batch * a.steps / timed,
+                      # Linux reports ru_maxrss in KiB.
+                      "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)}))
 
 
 if __name__ == "__main__":

@@ -33,6 +33,10 @@ enum Command {
     Experiment(cmd::experiment::Args),
     /// Throughput benchmarks.
     Bench(cmd::bench::Args),
+    /// Live detection on a recording replayed as sensor streams, with sensor-health monitoring.
+    Detect(cmd::detect::Args),
+    /// Export a trained model to ONNX (float, or int8 QDQ with calibration frames).
+    Export(cmd::export::Args),
 }
 
 /// The source revision this binary was built from.
@@ -52,5 +56,7 @@ fn main() -> anyhow::Result<()> {
         Command::Eval(a) => cmd::eval::run(a),
         Command::Experiment(a) => cmd::experiment::run(a),
         Command::Bench(a) => cmd::bench::run(a),
+        Command::Detect(a) => cmd::detect::run(a),
+        Command::Export(a) => cmd::export::run(a),
     }
 }

@@ -106,6 +106,39 @@ fn tiny_experiment_runs_end_to_end_and_resumes() {
             assert!((0.0..=1.0).contains(&mean), "{model}/{sensors}: {mean}");
             assert_eq!(cell["n"], 1);
         }
+        // Faults that are not zeros: the test acquisition simulated again under each condition.
+        for key in ["rgb_frozen", "low_light", "lens_dirt"] {
+            let cell = &results["peak_f1"][model][key];
+            let mean = cell["mean"]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{model}/{key}: {cell}"));
+            assert!((0.0..=1.0).contains(&mean), "{model}/{key}: {mean}");
+            assert!(results["ap"][model][key]["mean"].is_f64());
+        }
+    }
+    // Same scene, same seed, only the condition differs: the labels are those of the clean take,
+    // while the RGB stream is not.
+    let test_rec = std::fs::read_dir(out_dir.join("conditions/low_light"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .next()
+        .expect("a test recording under low light");
+    let clean = out_dir.join("data").join(&test_rec);
+    let dim = out_dir.join("conditions/low_light").join(&test_rec);
+    assert_eq!(
+        std::fs::read(clean.join("labels.csv")).unwrap(),
+        std::fs::read(dim.join("labels.csv")).unwrap()
+    );
+    assert_ne!(
+        std::fs::read(clean.join("davis.aedat4")).unwrap(),
+        std::fs::read(dim.join("davis.aedat4")).unwrap()
+    );
+    let meta = std::fs::read_to_string(dim.join("recording.toml")).unwrap();
+    assert!(meta.contains("low-light:0.1"), "{meta}");
+    for stage in ["simulate", "simulate_conditions", "train", "predict"] {
+        let t = &results["stages"][stage];
+        assert!(t["wall_s"].as_f64().unwrap() >= 0.0, "{stage}: {t}");
+        assert!(t["cpu_s"].as_f64().unwrap() >= 0.0, "{stage}: {t}");
     }
     for f in [
         "report.md",
@@ -117,6 +150,12 @@ fn tiny_experiment_runs_end_to_end_and_resumes() {
     }
     let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
     assert!(report.contains("SAUL") && report.contains("BlackIn"));
+    assert!(
+        report.contains("| RGB frozen | Low light | Lens dirt |"),
+        "{report}"
+    );
+    assert!(report.contains("`low_light` = simulator condition `low-light:0.1`"));
+    assert!(report.contains("## Deviations from the paper's protocol"));
 
     let second = run();
     assert!(second.status.success());
@@ -125,5 +164,53 @@ fn tiny_experiment_runs_end_to_end_and_resumes() {
         log.matches("done before, kept").count(),
         5,
         "every run of a finished experiment is kept, none redone:\n{log}"
+    );
+    assert!(
+        !log.contains("simulating"),
+        "nothing is simulated again:\n{log}"
+    );
+}
+
+#[test]
+fn paper_preset_dry_run_prints_the_plan_without_running_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = bin()
+        .args(["experiment", "--preset", "paper", "--dry-run", "--json"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let j = json_of(&out);
+    let e = &j["estimate"];
+    // The paper's protocol (§V): the 30 acquisitions of Table II, 5 folds each testing on one
+    // challenging fly acquisition, full 260 × 346 input, 300 + 40 epochs; 5 models × 3 seeds.
+    assert_eq!(e["recordings"], 30);
+    let folds = e["folds"].as_array().unwrap();
+    assert_eq!(folds.len(), 5);
+    for f in folds {
+        assert_eq!(f[1], 29, "each fold trains on the other 29: {f}");
+        assert!(f[2][0].as_str().unwrap().starts_with("f-aisles"), "{f}");
+    }
+    assert_eq!(e["runs"], 5 * 3 * 5);
+    assert_eq!(e["input"], serde_json::json!([260, 346]));
+    assert_eq!(e["epochs"], serde_json::json!([300, 40]));
+    assert!(
+        e["cpu_hours"].as_f64().unwrap() > 100.0,
+        "no CPU runs it: {e}"
+    );
+    assert_eq!(j["plan"]["conditions"].as_array().unwrap().len(), 3);
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "a dry run writes nothing"
+    );
+    let text = bin()
+        .args(["experiment", "--preset", "paper", "--dry-run"])
+        .output()
+        .unwrap();
+    assert!(text.status.success());
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(
+        text.contains("75 training runs") && text.contains("300 + 40 epochs"),
+        "{text}"
     );
 }

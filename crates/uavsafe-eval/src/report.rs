@@ -85,6 +85,33 @@ pub struct SampleFrame {
     pub caption: String,
 }
 
+/// Time a stage of the experiment took.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StageTime {
+    /// Wall-clock seconds.
+    pub wall_s: f64,
+    /// CPU seconds (user + system, all threads); NaN where the platform does not say.
+    #[serde(with = "nan_as_null")]
+    pub cpu_s: f64,
+}
+
+/// JSON has no NaN: an unknown CPU time is written as `null`.
+mod nan_as_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
 /// Everything an experiment measured; serialised as results.json.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Results {
@@ -109,6 +136,17 @@ pub struct Results {
     /// Free-form lines added to the report (configuration, caveats).
     #[serde(default)]
     pub notes: Vec<String>,
+    /// Where this experiment departs from the paper's protocol, one line each.
+    #[serde(default)]
+    pub deviations: Vec<String>,
+    /// What each test-time condition key means (key → one sentence), for keys that are not sensor
+    /// combinations (e.g. `low_light`).
+    #[serde(default)]
+    pub conditions: BTreeMap<String, String>,
+    /// Time per stage of the experiment (`simulate`, `train`, `predict`, ...), summed over the
+    /// invocations that did the work (a resumed stage that had finished adds nothing).
+    #[serde(default)]
+    pub stages: BTreeMap<String, StageTime>,
 }
 
 fn default_fusion_model() -> String {
@@ -152,6 +190,9 @@ impl Results {
             runs,
             sample_frames: Vec::new(),
             notes: Vec::new(),
+            deviations: Vec::new(),
+            conditions: BTreeMap::new(),
+            stages: BTreeMap::new(),
         })
     }
 
@@ -528,6 +569,26 @@ fn render_markdown(r: &Results, plots: &[(String, String, Labels)]) -> String {
     if !r.notes.is_empty() {
         o.push('\n');
     }
+    if !r.deviations.is_empty() {
+        o.push_str("## Deviations from the paper's protocol\n\n");
+        for d in &r.deviations {
+            let _ = writeln!(o, "- {d}");
+        }
+        o.push('\n');
+    }
+    o.push_str("## Test-time sensor sets and faults\n\n");
+    o.push_str(
+        "A sensor combination (all sensors, RGB fault, no DVS, no radar and their pairs) zeroes the \
+         channels of the failed sensors, as modality dropout did in training. The other columns are \
+         faults that are not zeros:\n\n",
+    );
+    if r.conditions.is_empty() {
+        o.push_str("- none were evaluated in this experiment.\n");
+    }
+    for (key, what) in &r.conditions {
+        let _ = writeln!(o, "- {}: {what}", display_sensors(key));
+    }
+    o.push('\n');
     o.push_str("## Peak F1\n\n");
     o.push_str(
         "Peak F1 of the precision–recall curve at IoU 0.5 (presence threshold swept over every score), \
@@ -587,5 +648,37 @@ fn render_markdown(r: &Results, plots: &[(String, String, Labels)]) -> String {
             s.caption, s.path, s.path, s.caption, s.path
         );
     }
+    if !r.stages.is_empty() {
+        o.push_str("\n## Time per stage\n\n");
+        o.push_str(
+            "Wall-clock and CPU (user + system, all threads) seconds; on an unloaded machine with c \
+             cores a stage's wall time is about its CPU time / c.\n\n| Stage | Wall s | CPU s |\n|---|---|---|\n",
+        );
+        for (name, t) in &r.stages {
+            let cpu = if t.cpu_s.is_finite() {
+                format!("{:.1}", t.cpu_s)
+            } else {
+                "–".to_owned()
+            };
+            let _ = writeln!(o, "| {name} | {:.1} | {cpu} |", t.wall_s);
+        }
+    }
     o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_cpu_time_is_null_in_json_and_reads_back_as_nan() {
+        let t = StageTime {
+            wall_s: 2.0,
+            cpu_s: f64::NAN,
+        };
+        let json = serde_json::to_string(&t).unwrap();
+        assert_eq!(json, r#"{"wall_s":2.0,"cpu_s":null}"#);
+        let back: StageTime = serde_json::from_str(&json).unwrap();
+        assert!(back.cpu_s.is_nan() && back.wall_s == 2.0);
+    }
 }

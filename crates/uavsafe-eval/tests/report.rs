@@ -9,7 +9,8 @@ use uavsafe_eval::plot::{
 };
 use uavsafe_eval::report::Table;
 use uavsafe_eval::{
-    FoldData, MeanStd, PrCurve, Prediction, Results, RunResult, Truth, evaluate_folds, write_report,
+    FoldData, MeanStd, PrCurve, Prediction, Results, RunResult, StageTime, Truth, evaluate_folds,
+    write_report,
 };
 
 const B: [f32; 4] = [0.2, 0.1, 0.5, 0.9];
@@ -49,6 +50,27 @@ fn hand_made() -> Results {
         runs: Vec::new(),
         sample_frames: Vec::new(),
         notes: vec!["preset quick".to_owned()],
+        deviations: vec!["4 + 2 epochs instead of the paper's 300 + 40.".to_owned()],
+        conditions: BTreeMap::from([(
+            "low_light".to_owned(),
+            "scene illumination × 0.1".to_owned(),
+        )]),
+        stages: BTreeMap::from([
+            (
+                "simulate".to_owned(),
+                StageTime {
+                    wall_s: 80.0,
+                    cpu_s: 150.5,
+                },
+            ),
+            (
+                "train".to_owned(),
+                StageTime {
+                    wall_s: 900.0,
+                    cpu_s: 1530.31,
+                },
+            ),
+        ]),
     }
 }
 
@@ -90,6 +112,17 @@ fn report_md_holds_the_paper_form_table_and_gain_rows() {
         "| fusion vs DVS only (SAUL vs DVS only, all sensors) | – | +37 % | not measured |"
     ));
     assert!(md.contains("- preset quick"));
+    assert!(md.contains(
+        "## Deviations from the paper's protocol\n\n- 4 + 2 epochs instead of the paper's 300 + 40.\n"
+    ));
+    assert!(
+        md.contains("- Low light: scene illumination × 0.1\n"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| simulate | 80.0 | 150.5 |\n| train | 900.0 | 1530.3 |\n"),
+        "{md}"
+    );
     // results.json round-trips.
     let back = Results::load_json(&dir.path().join("results.json")).unwrap();
     assert_eq!(back, hand_made());

@@ -5,6 +5,7 @@
 //! - [`sensor_set`]: test-time sensor ablations (which modalities are zeroed).
 //! - [`source`]: the data crate's dataset as the training crate's sample source.
 //! - [`runner`]: the resumable experiment itself.
+//! - [`timing`]: wall and CPU time per stage.
 
 pub mod error;
 pub mod evaluate;
@@ -12,10 +13,11 @@ pub mod plan;
 pub mod runner;
 pub mod sensor_set;
 pub mod source;
+pub mod timing;
 
 pub use error::ExperimentError;
 pub use evaluate::{ModelEvaluation, evaluate_model};
-pub use plan::{ExperimentPlan, FoldPlan, ModelKind, SimPlan};
+pub use plan::{ExperimentPlan, FoldPlan, ModelKind, PlanEstimate, SimPlan, TestCondition};
 pub use runner::{Context, Event, run};
 pub use sensor_set::SensorSet;
 pub use source::DatasetSource;

@@ -1,6 +1,8 @@
 //! What an experiment runs: the presets `tiny` (CI), `quick` (the README's main job) and `paper`
 //! (the full protocol, for a GPU), and the five trained models of the paper's comparisons.
 
+use std::collections::BTreeMap;
+
 use serde::{Deserialize, Serialize};
 use uavsafe_nn::{Curriculum, Variant};
 
@@ -86,6 +88,78 @@ pub struct SimPlan {
     pub seed: u64,
 }
 
+/// A test-time fault that is not a zeroed modality: the test acquisitions are simulated again
+/// under a recording condition (same scene, same seed: only the condition differs) and every
+/// trained model is evaluated on them with all sensors on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TestCondition {
+    /// Key in results.json and report.md (`rgb_frozen`, `low_light`, `lens_dirt`).
+    pub key: String,
+    /// The simulator's condition in its own syntax (`frozen@1`, `low-light:0.1`, `lens-dirt:0.3`;
+    /// see `uavsafe_sim::Condition`).
+    pub condition: String,
+}
+
+impl TestCondition {
+    /// The three faults of issue 6, at values a user would recognise:
+    /// - `rgb_frozen` = `frozen@1`: the RGB camera keeps delivering the frame it took just before
+    ///   1 s after the start (a hung driver); DVS and radar keep working.
+    /// - `low_light` = `low-light:0.1`: the hall lit at a tenth of its normal level (most ceiling
+    ///   lights off) for the whole recording, at the same fixed exposure, so the RGB frames are
+    ///   about 10× darker and noisier; the DVS sees the same dimmed scene.
+    /// - `lens_dirt` = `lens-dirt:0.3`: dirt blotches over about 30 % of the shared lens view, a
+    ///   grey veil that hides what lies behind them, for both APS and DVS.
+    pub fn standard() -> Vec<TestCondition> {
+        [
+            ("rgb_frozen", "frozen@1"),
+            ("low_light", "low-light:0.1"),
+            ("lens_dirt", "lens-dirt:0.3"),
+        ]
+        .map(|(key, condition)| TestCondition {
+            key: key.into(),
+            condition: condition.into(),
+        })
+        .to_vec()
+    }
+
+    /// The parsed simulator condition.
+    pub fn parse(&self) -> Result<uavsafe_sim::Condition, ExperimentError> {
+        self.condition
+            .parse()
+            .map_err(|e| ExperimentError::Plan(format!("test condition {:?}: {e}", self.key)))
+    }
+
+    /// One sentence for the report: what the key means.
+    pub fn describe(&self) -> String {
+        use uavsafe_sim::Condition as C;
+        let what = match self.parse() {
+            Ok(C::FrozenFrame { span }) => format!(
+                "the RGB camera repeats the frame taken just before {} s from the start{} (DVS and radar work)",
+                span.from_s,
+                span.to_s.map_or(String::new(), |e| format!(" until {e} s"))
+            ),
+            Ok(C::LowLight { factor, .. }) => format!(
+                "scene illumination × {factor} (a dim hall, same fixed exposure: RGB frames about {:.0}× darker and noisier; the DVS sees the dimmed scene too)",
+                1.0 / factor
+            ),
+            Ok(C::LensDirt { coverage, .. }) => format!(
+                "dirt over about {:.0} % of the lens, a grey veil hiding what lies behind it, for both RGB and DVS",
+                coverage * 100.0
+            ),
+            Ok(C::WaterDrops { drops, .. }) => format!("{drops} water drops on the lens"),
+            Ok(C::Blackout { .. }) => {
+                "the RGB frames are black (a real blackout, not zeroed channels)".into()
+            }
+            Ok(other) => format!("simulator condition {other}"),
+            Err(e) => e.to_string(),
+        };
+        format!(
+            "`{}` = simulator condition `{}`: {what}; the test acquisitions are simulated again with the same scene and seed, and evaluated with all sensors on.",
+            self.key, self.condition
+        )
+    }
+}
+
 /// A whole experiment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ExperimentPlan {
@@ -111,9 +185,275 @@ pub struct ExperimentPlan {
     pub models: Vec<ModelKind>,
     /// Test-time sensor combinations.
     pub sensor_sets: Vec<SensorSet>,
+    /// Test-time recording conditions (test acquisitions simulated again under each).
+    #[serde(default)]
+    pub conditions: Vec<TestCondition>,
+}
+
+/// Training samples (forward, berHu, backward, Adam step) per CPU-second and input pixel ×
+/// pixels: `uavsafe bench train --height 65 --width 86` measured 90 samples per CPU-second (user +
+/// sys) on this project's 2-core machine at batch 16 and 32 alike; the cost scales with the pixel
+/// count (full resolution measured 4.6 samples per CPU-second, 16× the pixels).
+const TRAIN_SAMPLE_PIXELS_PER_CPU_S: f64 = 90.0 * 65.0 * 86.0;
+/// A phase-2 (presence) or test sample costs a forward pass, about a third of a training step.
+const FORWARD_FRACTION: f64 = 1.0 / 3.0;
+/// Simulator CPU-seconds per simulated second of one acquisition (measured: f-aisles-1, 6 s,
+/// 11.5–12.9 CPU-s with and without each test condition).
+const SIM_CPU_S_PER_S: f64 = 2.1;
+/// Seconds the calibration recording lasts (4 heights × 6 spots × 1 s hold).
+const CALIBRATION_S: f64 = 24.0;
+/// Frames per second of the RGB camera (DESIGN.md: 30 FPS APS).
+const FPS: f64 = 30.0;
+
+/// What a plan will do and roughly cost, without doing it (`uavsafe experiment --dry-run`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlanEstimate {
+    /// Preset name.
+    pub preset: String,
+    /// Recordings of the dataset (simulated or given).
+    pub recordings: usize,
+    /// Folds: (name, training recordings, test recordings).
+    pub folds: Vec<(String, usize, Vec<String>)>,
+    /// Training runs: models × seeds × folds.
+    pub runs: usize,
+    /// Input tensor height × width.
+    pub input: (usize, usize),
+    /// Box + presence epochs per run.
+    pub epochs: (usize, usize),
+    /// Sample-epochs of training over all runs (box phase, presence phase).
+    pub sample_epochs: (f64, f64),
+    /// Test evaluations (frames × sensor sets and conditions, over all runs).
+    pub test_forwards: f64,
+    /// Estimated CPU-seconds: simulation (dataset, test conditions), training, prediction.
+    pub cpu_s: BTreeMap<String, f64>,
+    /// Estimated total CPU-hours.
+    pub cpu_hours: f64,
+    /// Estimated wall-clock hours on 2 unloaded cores: CPU time / 1.7, the speed-up of burn's flex
+    /// backend on 2 cores (an earlier quick run took 15 s wall per box epoch of 2240 frames at
+    /// 65×86, i.e. 150 samples/s, against 90 samples per CPU-second).
+    pub wall_hours_2_cores: f64,
+}
+
+impl PlanEstimate {
+    /// Human-readable lines.
+    pub fn to_text(&self) -> String {
+        use std::fmt::Write as _;
+        let mut o = String::new();
+        let _ = writeln!(o, "preset {}: {} recordings", self.preset, self.recordings);
+        for (name, train, test) in &self.folds {
+            let _ = writeln!(
+                o,
+                "  fold {name}: train on {train} recordings, test on {}",
+                test.join(", ")
+            );
+        }
+        let _ = writeln!(
+            o,
+            "{} training runs (models × seeds × folds), input 6×{}×{}, {} + {} epochs",
+            self.runs, self.input.0, self.input.1, self.epochs.0, self.epochs.1
+        );
+        let _ = writeln!(
+            o,
+            "training: {:.3e} box + {:.3e} presence sample-epochs; test: {:.3e} forward passes",
+            self.sample_epochs.0, self.sample_epochs.1, self.test_forwards
+        );
+        for (k, v) in &self.cpu_s {
+            let _ = writeln!(
+                o,
+                "  estimated {k}: {:.0} CPU-s ({:.2} CPU-h)",
+                v,
+                v / 3600.0
+            );
+        }
+        let _ = writeln!(
+            o,
+            "estimated total: {:.2} CPU-hours, about {:.2} h wall on 2 unloaded CPU cores (burn flex); a GPU backend is far faster",
+            self.cpu_hours, self.wall_hours_2_cores
+        );
+        o
+    }
 }
 
 impl ExperimentPlan {
+    /// Checks the plan: seeds, models and test-condition keys.
+    pub fn validate(&self) -> Result<(), ExperimentError> {
+        if self.seeds.is_empty() || self.models.is_empty() {
+            return Err(ExperimentError::Plan(
+                "the plan needs at least one seed and one model".into(),
+            ));
+        }
+        let mut keys: Vec<&str> = self.sensor_sets.iter().map(|s| s.key()).collect();
+        for c in &self.conditions {
+            c.parse()?;
+            if keys.contains(&c.key.as_str()) {
+                return Err(ExperimentError::Plan(format!(
+                    "test condition key {:?} is used twice (or is a sensor-set key)",
+                    c.key
+                )));
+            }
+            keys.push(&c.key);
+        }
+        Ok(())
+    }
+
+    /// Where this plan departs from the paper's protocol (300 + 40 epochs, Adam lr 5e-5,
+    /// batch 32, full resolution, 5 folds over the 30 acquisitions of 20 s or more), one line each.
+    pub fn deviations(&self) -> Vec<String> {
+        let mut d = Vec::new();
+        if self.epochs_box != 300 || self.epochs_presence != 40 {
+            d.push(format!(
+                "{} + {} epochs instead of the paper's 300 + 40.",
+                self.epochs_box, self.epochs_presence
+            ));
+        }
+        if self.learning_rate != 5e-5 {
+            d.push(format!(
+                "Adam learning rate {} instead of the paper's 5e-5: a schedule this short needs a larger step.",
+                self.learning_rate
+            ));
+        }
+        if self.batch_size != 32 {
+            d.push(format!(
+                "Batch {} instead of the paper's 32: on a CPU a sample costs the same at batch 16 and 32 (measured), so a smaller batch gives twice the optimizer steps for the same time.",
+                self.batch_size
+            ));
+        }
+        if self.downscale != 1 {
+            d.push(format!(
+                "Input downscaled {}× per side ({}×{} instead of 260×346).",
+                self.downscale,
+                260 / self.downscale,
+                346 / self.downscale
+            ));
+        }
+        if self.folds != FoldPlan::Paper {
+            d.push("One train/test split instead of the paper's 5 folds.".into());
+        }
+        let n = self.sim.only.as_ref().map_or(30, Vec::len);
+        if n != 30 {
+            d.push(format!(
+                "When simulated: {n} of the 30 acquisitions of Table II, {} s each.",
+                self.sim.duration_s
+            ));
+        }
+        d.push("The data are simulated (uavsafe-sim), not the KUL-UAVSAFE recordings; figures are not comparable in size with the paper's.".into());
+        d
+    }
+
+    /// What the plan will do and roughly cost on the CPU, with the dataset in `manifest` (or the
+    /// one the plan would simulate when `None`).
+    pub fn estimate(
+        &self,
+        manifest: Option<&uavsafe_data::DatasetManifest>,
+    ) -> Result<PlanEstimate, ExperimentError> {
+        self.validate()?;
+        let simulated;
+        let (manifest, durations): (&uavsafe_data::DatasetManifest, Option<f64>) = match manifest {
+            Some(m) => (m, None),
+            None => {
+                simulated = self.simulated_manifest()?;
+                (&simulated, Some(self.sim.duration_s))
+            }
+        };
+        let folds = match self.folds {
+            FoldPlan::Paper => uavsafe_data::folds::paper_folds(manifest)?,
+            FoldPlan::Quick => vec![uavsafe_data::folds::quick_split(manifest, usize::MAX)?],
+        };
+        // Frames per recording: the plan's duration when simulating, else the paper-like 20 s.
+        let frames = durations.unwrap_or(20.0) * FPS;
+        let (h, w) = (
+            (260 / self.downscale) as usize,
+            (346 / self.downscale) as usize,
+        );
+        let per_run = self.models.len() * self.seeds.len();
+        let (mut box_se, mut pres_se, mut test_fw) = (0.0, 0.0, 0.0);
+        for f in &folds {
+            let train = f.train.len() as f64 * frames;
+            let test = f.test.len() as f64 * frames;
+            box_se += per_run as f64 * train * self.epochs_box as f64;
+            pres_se += per_run as f64 * train * self.epochs_presence as f64;
+            test_fw +=
+                per_run as f64 * test * (self.sensor_sets.len() + self.conditions.len()) as f64;
+        }
+        let sample_cpu_s = (h * w) as f64 / TRAIN_SAMPLE_PIXELS_PER_CPU_S;
+        let mut cpu_s = BTreeMap::new();
+        if durations.is_some() {
+            let n = manifest.recordings.len() as f64;
+            cpu_s.insert(
+                "simulate".to_string(),
+                (n * self.sim.duration_s + CALIBRATION_S) * SIM_CPU_S_PER_S,
+            );
+        }
+        let tests: usize = folds.iter().map(|f| f.test.len()).sum();
+        cpu_s.insert(
+            "simulate_conditions".to_string(),
+            self.conditions.len() as f64 * tests as f64 * frames / FPS * SIM_CPU_S_PER_S,
+        );
+        cpu_s.insert(
+            "train".to_string(),
+            (box_se + pres_se * FORWARD_FRACTION) * sample_cpu_s,
+        );
+        cpu_s.insert(
+            "predict".to_string(),
+            test_fw * FORWARD_FRACTION * sample_cpu_s,
+        );
+        let total: f64 = cpu_s.values().sum();
+        Ok(PlanEstimate {
+            preset: self.preset.clone(),
+            recordings: manifest.recordings.len(),
+            folds: folds
+                .iter()
+                .map(|f| (f.name.clone(), f.train.len(), f.test.clone()))
+                .collect(),
+            runs: per_run * folds.len(),
+            input: (h, w),
+            epochs: (self.epochs_box, self.epochs_presence),
+            sample_epochs: (box_se, pres_se),
+            test_forwards: test_fw,
+            cpu_s,
+            cpu_hours: total / 3600.0,
+            wall_hours_2_cores: total / 3600.0 / 1.7,
+        })
+    }
+
+    /// The dataset manifest the simulator would write for this plan (from the acquisition table,
+    /// nothing simulated).
+    pub fn simulated_manifest(&self) -> Result<uavsafe_data::DatasetManifest, ExperimentError> {
+        let opts = uavsafe_sim::SimOptions {
+            duration_s: self.sim.duration_s,
+            seed: self.sim.seed,
+            ..uavsafe_sim::SimOptions::default()
+        };
+        let table = uavsafe_sim::table::acquisitions(self.sim.seed);
+        let mut recordings = Vec::new();
+        for spec in &table {
+            if self
+                .sim
+                .only
+                .as_ref()
+                .is_some_and(|o| !o.contains(&spec.name))
+            {
+                continue;
+            }
+            let m = uavsafe_sim::dataset::meta_for(spec, &opts);
+            recordings.push(uavsafe_data::DatasetEntry {
+                name: spec.name.clone(),
+                path: spec.name.clone().into(),
+                set: spec.set.clone(),
+                difficulty: m.difficulty,
+                mode: m.mode,
+            });
+        }
+        if let Some(only) = &self.sim.only
+            && let Some(bad) = only.iter().find(|n| !table.iter().any(|a| &a.name == *n))
+        {
+            return Err(ExperimentError::Plan(format!(
+                "acquisition {bad:?} is not in the simulator's table"
+            )));
+        }
+        Ok(uavsafe_data::DatasetManifest { recordings })
+    }
+
     /// A preset by name: `tiny`, `quick` or `paper`.
     pub fn preset(name: &str) -> Result<Self, ExperimentError> {
         match name {
@@ -148,10 +488,32 @@ impl ExperimentPlan {
             folds: FoldPlan::Quick,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
+            conditions: TestCondition::standard(),
         }
     }
 
-    /// The README's main job: ≤ 30 minutes on 2 cores from a fresh machine.
+    /// The README's main job: ≤ 30 minutes on 2 cores from a fresh machine. The budget (≈ 24 min
+    /// on 2 unloaded cores, leaving a margin for a user's machine) is spent where it buys the most
+    /// learning per CPU-minute; none of these choices was tuned on the test acquisition:
+    /// - Data: 15 acquisitions × 5 s rather than 12 × 6 s. Consecutive 30 FPS frames are
+    ///   near-duplicates, so the 6th second of a scene teaches less than a new scene; for the same
+    ///   simulated seconds (75 vs 72, ≈ 2.1 CPU-s each) and about the same number of training
+    ///   frames (14 × 150 = 2100 vs 11 × 180 = 1980) the network sees 14 scenes instead of 11,
+    ///   among them every challenging fly background (f-aisles, f-aisles-gate, f-aisles-wall) of
+    ///   the test folds. The test acquisition stays f-aisles-1 (the quick split's first candidate).
+    /// - Batch 16 instead of the paper's 32: burn's CPU backend processes a sample in the same time
+    ///   at batch 16 and 32 (measured with `uavsafe bench train` at 65×86: 91 and 90 samples per
+    ///   CPU-second), so the smaller batch gives twice the Adam steps for the same time — what a
+    ///   schedule of a few epochs lacks most (4 box epochs = 524 steps instead of 280).
+    /// - 4 box epochs and 1 presence epoch: the presence phase trains only the small presence head
+    ///   on frozen features; one epoch at batch 16 takes 131 steps, about the 146 that two epochs at
+    ///   batch 32 took (whose loss had levelled off), so its second epoch goes to the budget.
+    /// - Adam lr 5e-4 (the paper: 5e-5 over 300 epochs; ten times larger for a schedule ~75 times
+    ///   shorter, as in the earlier quick runs) and input downscale 4 (6×65×86: 16× fewer pixels,
+    ///   so 16× cheaper, than the paper's 6×260×346).
+    /// - 3 seeds (the issue's minimum), 5 models, one split, 7 sensor combinations and the 3 test
+    ///   conditions of [`TestCondition::standard`] (re-simulating the 5 s test acquisition under
+    ///   each costs ≈ 3 × 10 CPU-s; evaluating a model on a recording costs a forward pass per frame).
     pub fn quick() -> Self {
         ExperimentPlan {
             preset: "quick".into(),
@@ -163,29 +525,33 @@ impl ExperimentPlan {
                         "h-shelves-1",
                         "h-aisles-1",
                         "h-aisles-2",
+                        "h-aisles-3",
                         "f-wall-1",
                         "f-wall-2",
                         "f-shelves-benches-1",
                         "f-gate-1",
                         "f-aisles-1",
                         "f-aisles-2",
+                        "f-aisles-3",
                         "f-aisles-gate-1",
+                        "f-aisles-wall-1",
                     ]
                     .map(String::from)
                     .to_vec(),
                 ),
-                duration_s: 6.0,
+                duration_s: 5.0,
                 seed: 1,
             },
             downscale: 4,
             epochs_box: 4,
-            epochs_presence: 2,
-            batch_size: 32,
+            epochs_presence: 1,
+            batch_size: 16,
             learning_rate: 5e-4,
             seeds: vec![0, 1, 2],
             folds: FoldPlan::Quick,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
+            conditions: TestCondition::standard(),
         }
     }
 
@@ -207,6 +573,83 @@ impl ExperimentPlan {
             folds: FoldPlan::Paper,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
+            conditions: TestCondition::standard(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_validate_and_their_conditions_parse() {
+        for name in ["tiny", "quick", "paper"] {
+            let p = ExperimentPlan::preset(name).unwrap();
+            p.validate().unwrap();
+            let keys: Vec<&str> = p.conditions.iter().map(|c| c.key.as_str()).collect();
+            assert_eq!(keys, ["rgb_frozen", "low_light", "lens_dirt"]);
+        }
+        let c = TestCondition::standard();
+        assert!(matches!(
+            c[0].parse().unwrap(),
+            uavsafe_sim::Condition::FrozenFrame { span } if span.from_s == 1.0 && span.to_s.is_none()
+        ));
+        assert!(
+            c[1].describe().contains("10× darker"),
+            "{}",
+            c[1].describe()
+        );
+        assert!(c[2].describe().contains("30 %"), "{}", c[2].describe());
+        assert!(ExperimentPlan::preset("huge").is_err());
+    }
+
+    #[test]
+    fn a_condition_key_may_not_shadow_a_sensor_set_or_repeat() {
+        let mut p = ExperimentPlan::tiny();
+        p.conditions.push(TestCondition {
+            key: "rgb_fault".into(),
+            condition: "blackout".into(),
+        });
+        assert!(p.validate().unwrap_err().to_string().contains("rgb_fault"));
+        let mut p = ExperimentPlan::tiny();
+        p.conditions[1].condition = "fog".into();
+        assert!(p.validate().unwrap_err().to_string().contains("fog"));
+    }
+
+    #[test]
+    fn paper_preset_estimate_is_the_papers_protocol() {
+        let p = ExperimentPlan::paper();
+        assert_eq!(p.deviations().len(), 1, "{:?}", p.deviations());
+        let e = p.estimate(None).unwrap();
+        assert_eq!(e.recordings, 30);
+        assert_eq!(e.folds.len(), 5);
+        assert!(
+            e.folds
+                .iter()
+                .all(|(_, train, test)| *train == 29 && test.len() == 1)
+        );
+        assert_eq!(e.runs, 75);
+        assert_eq!(e.input, (260, 346));
+        // 75 runs × 29 recordings × 600 frames × 300 epochs.
+        assert_eq!(e.sample_epochs.0, 75.0 * 29.0 * 600.0 * 300.0);
+    }
+
+    #[test]
+    fn quick_preset_estimate_fits_its_budget_and_lists_its_deviations() {
+        let p = ExperimentPlan::quick();
+        let e = p.estimate(None).unwrap();
+        assert_eq!(
+            e.folds,
+            vec![("quick".to_string(), 14, vec!["f-aisles-1".to_string()])]
+        );
+        assert_eq!(e.runs, 15);
+        // The README promises 30 minutes on 2 cores; the plan aims at 24 by its own cost model.
+        assert!(e.wall_hours_2_cores * 60.0 <= 24.0, "{}", e.to_text());
+        let d = p.deviations().join("\n");
+        assert!(
+            d.contains("learning rate 0.0005") && d.contains("Batch 16"),
+            "{d}"
+        );
     }
 }

@@ -1,6 +1,8 @@
 //! The experiment runner: simulate a dataset when none is given, train every (model, seed, fold),
 //! predict under every test-time sensor combination, aggregate over folds and seeds, and write
-//! results.json, report.md, PR plots and sample frames.
+//! results.json, report.md, PR plots and sample frames. Faults that are not zeros (frozen RGB
+//! frame, low light, lens dirt) are evaluated on the test acquisitions simulated again under the
+//! condition, with all sensors on.
 //!
 //! Layout of `OUT/` (every file is written to a temporary name and renamed, so a killed run never
 //! leaves a half-written file that looks complete; running the same command again resumes):
@@ -10,6 +12,9 @@
 //! OUT/data/                                     the simulated dataset (only without --data)
 //! OUT/calibration.toml                          homography estimated from DATA/calibration/ (if DATA has none)
 //! OUT/cache/                                    tensor cache (u8) shared by all runs
+//! OUT/conditions/KEY/REC/                       test acquisition REC simulated again under the
+//!                                               plan's test condition KEY (same scene and seed)
+//! OUT/timings.json                              wall and CPU seconds per stage, kept over resumes
 //! OUT/runs/MODEL/seed-S/FOLD/                   one training run (uavsafe-nn checkpoint layout)
 //! OUT/runs/MODEL/seed-S/FOLD/predictions.json   its test predictions under every sensor set
 //! OUT/results.json, OUT/report.md, OUT/*.png|svg, OUT/samples/*.png
@@ -33,10 +38,14 @@ use uavsafe_nn::{
     BackendConfig, ModelConfig, Progress, SqueezeNetVersion, TrainConfig, TrainSample, checkpoint,
 };
 
+use rayon::prelude::*;
+use uavsafe_eval::StageTime;
+
 use crate::error::ExperimentError;
-use crate::plan::{ExperimentPlan, FoldPlan, ModelKind};
+use crate::plan::{ExperimentPlan, FoldPlan, ModelKind, TestCondition};
 use crate::sensor_set::SensorSet;
 use crate::source::DatasetSource;
+use crate::timing::{self, Clock};
 
 /// What the runner reports while it works.
 #[derive(Debug)]
@@ -89,6 +98,27 @@ pub(crate) struct RunPredictions {
     pub frames: Vec<(String, u32)>,
     /// Sensor-set key → one prediction per test frame.
     pub sensors: BTreeMap<String, Vec<uavsafe_eval::Prediction>>,
+    /// Test-condition key → predictions (all sensors on) on the test acquisitions simulated again
+    /// under that condition, with their own labels.
+    #[serde(default)]
+    pub conditions: BTreeMap<String, ConditionPredictions>,
+}
+
+/// Predictions on the test acquisitions of one test condition.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct ConditionPredictions {
+    /// Labels of the condition's test frames, in dataset order.
+    pub truths: Vec<uavsafe_eval::Truth>,
+    /// One prediction per frame.
+    pub predictions: Vec<uavsafe_eval::Prediction>,
+}
+
+/// What became of the plan's test conditions.
+struct ConditionData {
+    /// Keys whose test recordings all exist (in plan order).
+    ready: Vec<TestCondition>,
+    /// Lines for the report (skipped conditions, reproducibility checks).
+    notes: Vec<String>,
 }
 
 /// Runs (or resumes) the whole experiment and returns its results.
@@ -100,12 +130,16 @@ pub fn run(
     let out = &ctx.out;
     fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
     check_plan(out, &ctx.plan)?;
+    ctx.plan.validate()?;
     let previous_wall = read_wall(out);
+    let mut stages = read_timings(out);
 
+    let clock = Clock::start();
     let data_dir = ensure_data(ctx, on_event)?;
     let manifest = DatasetManifest::load(&data_dir)?;
     let calibration = ensure_calibration(&data_dir, out, on_event)?;
     let folds = make_folds(&ctx.plan, &manifest)?;
+    timing::add(&mut stages, "simulate", clock.elapsed());
     if folds.is_empty() {
         return Err(ExperimentError::Plan(format!(
             "{}: the dataset has no recordings the {:?} fold plan can test on",
@@ -113,6 +147,10 @@ pub fn run(
             ctx.plan.folds
         )));
     }
+    let clock = Clock::start();
+    let conditions = ensure_conditions(ctx, &data_dir, &folds, on_event)?;
+    timing::add(&mut stages, "simulate_conditions", clock.elapsed());
+    write_timings(out, &stages)?;
 
     let spec = TensorSpec {
         downscale: ctx.plan.downscale,
@@ -132,7 +170,7 @@ pub fn run(
         )));
         let paths =
             |names: &[String]| -> Vec<PathBuf> { names.iter().map(|n| data_dir.join(n)).collect() };
-        let mut datasets: Option<(FrameDataset, FrameDataset)> = None;
+        let mut datasets: Option<FoldDatasets> = None;
         for &model in &ctx.plan.models {
             for &seed in &ctx.plan.seeds {
                 let label = format!("{}/seed-{seed}/{}", model.key(), fold.name);
@@ -155,40 +193,246 @@ pub fn run(
                 }
                 if datasets.is_none() {
                     let _ = on_event(Event::Stage(format!("indexing fold {}", fold.name)));
-                    let train = FrameDataset::new(
-                        &paths(&fold.train),
-                        spec,
-                        calibration.as_ref(),
-                        Some(&cache),
-                    )?;
-                    let test = FrameDataset::new(
-                        &paths(&fold.test),
-                        spec,
-                        calibration.as_ref(),
-                        Some(&cache),
-                    )?;
-                    datasets = Some((train, test));
+                    let clock = Clock::start();
+                    let open = |dirs: &[PathBuf]| {
+                        FrameDataset::new(dirs, spec, calibration.as_ref(), Some(&cache))
+                    };
+                    let mut faulted = Vec::new();
+                    for c in &conditions.ready {
+                        let dirs: Vec<PathBuf> = fold
+                            .test
+                            .iter()
+                            .map(|n| condition_dir(out, &c.key).join(n))
+                            .collect();
+                        faulted.push((c.key.clone(), open(&dirs)?));
+                    }
+                    let d = FoldDatasets {
+                        train: open(&paths(&fold.train))?,
+                        test: open(&paths(&fold.test))?,
+                        conditions: faulted,
+                    };
+                    // Fill the tensor cache now, so that training times are those of training.
+                    let _ = on_event(Event::Stage(format!(
+                        "building the input tensors of fold {} (cached in {})",
+                        fold.name,
+                        cache.dir.display()
+                    )));
+                    for ds in [&d.train, &d.test]
+                        .into_iter()
+                        .chain(d.conditions.iter().map(|(_, ds)| ds))
+                    {
+                        (0..ds.len())
+                            .into_par_iter()
+                            .try_for_each(|i| ds.get(i).map(|_| ()))?;
+                    }
+                    datasets = Some(d);
+                    timing::add(&mut stages, "index_and_tensors", clock.elapsed());
                 }
-                let (train, test) = datasets.as_ref().expect("set just above");
-                let config = train_config(ctx, model, seed, train)?;
+                let d = datasets.as_ref().expect("set just above");
+                let config = train_config(ctx, model, seed, &d.train)?;
+                let clock = Clock::start();
                 let model_path =
-                    train_or_resume(&config, train, &run_dir, &ctx.revision, on_event)?;
-                let predictions =
-                    predict_all(&model_path, &ctx.backend, test, &ctx.plan.sensor_sets)?;
+                    train_or_resume(&config, &d.train, &run_dir, &ctx.revision, on_event)?;
+                let t = clock.elapsed();
+                timing::add(&mut stages, "train", t);
+                timing::add(&mut stages, &format!("train {}", model.key()), t);
+                let clock = Clock::start();
+                let device = ctx.backend.device()?;
+                let net = uavsafe_nn::load_model(&model_path, &device)?;
+                let mut predictions = predict_sets(&net, &d.test, &ctx.plan.sensor_sets)?;
+                for (key, test) in &d.conditions {
+                    let p = predict_sets(&net, test, &[SensorSet::All])?;
+                    let predictions_all = p.sensors.into_values().next().unwrap_or_default();
+                    predictions.conditions.insert(
+                        key.clone(),
+                        ConditionPredictions {
+                            truths: p.truths,
+                            predictions: predictions_all,
+                        },
+                    );
+                }
                 write_json_atomic(&pred_path, &predictions)?;
+                timing::add(&mut stages, "predict", clock.elapsed());
+                write_timings(out, &stages)?;
             }
         }
     }
 
     let _ = on_event(Event::Stage("aggregating".into()));
-    let wall_s = previous_wall + started.elapsed().as_secs_f64();
-    let mut results = aggregate(ctx, &folds, wall_s)?;
+    let clock = Clock::start();
+    let mut results = aggregate(ctx, &folds, &conditions.ready, 0.0)?;
     results.sample_frames = sample_frames(ctx, &data_dir, &folds)?;
     results.notes = notes(ctx, &data_dir, calibration.as_ref());
+    results.notes.extend(conditions.notes.iter().cloned());
+    results.deviations = ctx.plan.deviations();
+    results.conditions = conditions
+        .ready
+        .iter()
+        .map(|c| (c.key.clone(), c.describe()))
+        .collect();
+    timing::add(&mut stages, "report", clock.elapsed());
+    results.stages = stages.clone();
+    results.wall_s = previous_wall + started.elapsed().as_secs_f64();
     results.save_json(&out.join("results.json"))?;
     uavsafe_eval::write_report(out, &results)?;
-    write_wall(out, wall_s)?;
+    write_wall(out, results.wall_s)?;
+    write_timings(out, &stages)?;
     Ok(results)
+}
+
+/// The datasets of one fold: training, test, and the test acquisitions under each condition.
+struct FoldDatasets {
+    train: FrameDataset,
+    test: FrameDataset,
+    conditions: Vec<(String, FrameDataset)>,
+}
+
+fn condition_dir(out: &Path, key: &str) -> PathBuf {
+    out.join("conditions").join(key)
+}
+
+/// Simulates every test acquisition of every fold again under each of the plan's test conditions
+/// (resumable: a complete recording folder is kept). A recording can be simulated again only
+/// when the simulator made it with its default sensor models (its `recording.toml` names the
+/// simulator, and its camera and mount are the defaults); otherwise the conditions are skipped
+/// with a note.
+fn ensure_conditions(
+    ctx: &Context,
+    data: &Path,
+    folds: &[Fold],
+    on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
+) -> Result<ConditionData, ExperimentError> {
+    let mut result = ConditionData {
+        ready: Vec::new(),
+        notes: Vec::new(),
+    };
+    if ctx.plan.conditions.is_empty() {
+        return Ok(result);
+    }
+    let mut tests: Vec<&String> = folds.iter().flat_map(|f| &f.test).collect();
+    tests.sort();
+    tests.dedup();
+    let config = uavsafe_sim::SimConfig::default();
+    let table = uavsafe_sim::table::acquisitions(ctx.plan.sim.seed);
+    let mut sources = Vec::new();
+    for name in &tests {
+        let meta = Recording::open(&data.join(name))?.meta().clone();
+        let spec = table.iter().find(|a| a.name == meta.name);
+        let why_not = if !meta.extra.contains_key("simulator") {
+            Some("it was not made by the simulator")
+        } else if spec.is_none() {
+            Some("its name is not in the simulator's acquisition table")
+        } else if meta.intrinsics != config.intrinsics || meta.mount != config.mount {
+            Some("it was simulated with another camera or mount than the default")
+        } else {
+            None
+        };
+        if let Some(why) = why_not {
+            result.notes.push(format!(
+                "Test conditions ({}) were not evaluated: test recording {name} cannot be simulated again ({why}).",
+                keys(&ctx.plan.conditions)
+            ));
+            return Ok(result);
+        }
+        let mut spec = spec.expect("checked above").clone();
+        spec.seed = meta.seed;
+        let mut own = Vec::new();
+        for c in &meta.conditions {
+            match c.parse::<uavsafe_sim::Condition>() {
+                Ok(c) => own.push(c),
+                Err(e) => {
+                    result.notes.push(format!(
+                        "Test conditions were not evaluated: test recording {name} has a condition the simulator cannot read ({e})."
+                    ));
+                    return Ok(result);
+                }
+            }
+        }
+        sources.push((spec, meta.duration_s, own));
+    }
+    let mut jobs = Vec::new();
+    for c in &ctx.plan.conditions {
+        let condition = c.parse()?;
+        for (spec, duration_s, own) in &sources {
+            let dir = condition_dir(&ctx.out, &c.key).join(&spec.name);
+            if dir.join("recording.toml").is_file() {
+                continue;
+            }
+            let mut conditions = own.clone();
+            conditions.push(condition);
+            let opts = uavsafe_sim::SimOptions {
+                out: condition_dir(&ctx.out, &c.key),
+                duration_s: *duration_s,
+                seed: ctx.plan.sim.seed,
+                conditions,
+                calibration: false,
+                config: config.clone(),
+                ..uavsafe_sim::SimOptions::default()
+            };
+            jobs.push((c.key.clone(), spec.clone(), opts, dir));
+        }
+    }
+    if !jobs.is_empty() {
+        let _ = on_event(Event::Stage(format!(
+            "simulating {} test recording(s) again under {}",
+            jobs.len(),
+            ctx.plan
+                .conditions
+                .iter()
+                .map(|c| format!("{} ({})", c.key, c.condition))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+        jobs.par_iter()
+            .map(|(_, spec, opts, dir)| {
+                fs::create_dir_all(&opts.out).map_err(|e| ExperimentError::io(&opts.out, e))?;
+                uavsafe_sim::dataset::simulate_recording(spec, opts, dir, &|_| {})?;
+                Ok(())
+            })
+            .collect::<Result<Vec<()>, ExperimentError>>()?;
+    }
+    for c in &ctx.plan.conditions {
+        let mut differ = Vec::new();
+        for name in &tests {
+            let a = fs::read(data.join(name).join(uavsafe_data::recording::LABELS_FILE));
+            let b = fs::read(
+                condition_dir(&ctx.out, &c.key)
+                    .join(name)
+                    .join(uavsafe_data::recording::LABELS_FILE),
+            );
+            if !matches!((a, b), (Ok(a), Ok(b)) if a == b) {
+                differ.push(name.as_str());
+            }
+        }
+        if !differ.is_empty() {
+            result.notes.push(format!(
+                "Under `{}` the labels of {} differ from the clean recording's: that condition's figures use their own labels.",
+                c.key,
+                differ.join(", ")
+            ));
+        }
+        result.ready.push(c.clone());
+    }
+    Ok(result)
+}
+
+fn keys(conditions: &[TestCondition]) -> String {
+    conditions
+        .iter()
+        .map(|c| c.key.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn read_timings(out: &Path) -> BTreeMap<String, StageTime> {
+    fs::read_to_string(out.join("timings.json"))
+        .ok()
+        .and_then(|s| serde_json::from_str(&s).ok())
+        .unwrap_or_default()
+}
+
+fn write_timings(out: &Path, t: &BTreeMap<String, StageTime>) -> Result<(), ExperimentError> {
+    write_json_atomic(&out.join("timings.json"), t)
 }
 
 /// The plan a folder was started with must be the plan it is resumed with.
@@ -357,6 +601,15 @@ pub(crate) fn predict_all(
 ) -> Result<RunPredictions, ExperimentError> {
     let device = backend.device()?;
     let model = uavsafe_nn::load_model(model_dir, &device)?;
+    predict_sets(&model, test, sets)
+}
+
+/// Predictions of `model` on every frame of `test` under every sensor set (no conditions).
+fn predict_sets(
+    model: &uavsafe_nn::Model,
+    test: &FrameDataset,
+    sets: &[SensorSet],
+) -> Result<RunPredictions, ExperimentError> {
     let mut out = RunPredictions {
         truths: Vec::with_capacity(test.len()),
         frames: Vec::with_capacity(test.len()),
@@ -364,6 +617,7 @@ pub(crate) fn predict_all(
             .iter()
             .map(|s| (s.key().to_string(), Vec::new()))
             .collect(),
+        conditions: BTreeMap::new(),
     };
     const BATCH: usize = 32;
     let mut start = 0;
@@ -396,7 +650,7 @@ pub(crate) fn predict_all(
                     s
                 })
                 .collect();
-            let preds = uavsafe_nn::predict(&model, &batch)?;
+            let preds = uavsafe_nn::predict(model, &batch)?;
             let dst = out.sensors.get_mut(set.key()).expect("inserted above");
             dst.extend(preds.into_iter().map(|p| uavsafe_eval::Prediction {
                 score: p.presence,
@@ -417,7 +671,12 @@ fn read_predictions(path: &Path) -> Result<RunPredictions, ExperimentError> {
 }
 
 /// Peak F1 / AP per (model, sensors, seed), pooled over folds, then mean ± std over seeds.
-fn aggregate(ctx: &Context, folds: &[Fold], wall_s: f64) -> Result<Results, ExperimentError> {
+fn aggregate(
+    ctx: &Context,
+    folds: &[Fold],
+    conditions: &[TestCondition],
+    wall_s: f64,
+) -> Result<Results, ExperimentError> {
     let mut runs = Vec::new();
     for &model in &ctx.plan.models {
         for &seed in &ctx.plan.seeds {
@@ -446,6 +705,26 @@ fn aggregate(ctx: &Context, folds: &[Fold], wall_s: f64) -> Result<Results, Expe
                     .collect();
                 let eval = uavsafe_eval::evaluate_folds(&data)?;
                 runs.push(RunResult::new(model.key(), set.key(), seed, &eval));
+            }
+            for c in conditions {
+                let mut data = Vec::new();
+                for (f, p) in folds.iter().zip(&preds) {
+                    let Some(cp) = p.conditions.get(&c.key) else {
+                        return Err(ExperimentError::Plan(format!(
+                            "the predictions of {}/seed-{seed}/{} have no test condition {:?}; remove that run's predictions.json to redo them",
+                            model.key(),
+                            f.name,
+                            c.key
+                        )));
+                    };
+                    data.push(FoldData {
+                        name: &f.name,
+                        predictions: &cp.predictions,
+                        truths: &cp.truths,
+                    });
+                }
+                let eval = uavsafe_eval::evaluate_folds(&data)?;
+                runs.push(RunResult::new(model.key(), &c.key, seed, &eval));
             }
         }
     }
@@ -549,12 +828,6 @@ fn notes(ctx: &Context, data: &Path, calibration: Option<&Calibration>) -> Vec<S
         ),
         "Peak F1 per (model, sensors, seed) is computed on the pooled test frames of all folds; the tables give mean ± sample std over seeds (n = seeds).".into(),
     ];
-    if p.learning_rate != 5e-5 || p.epochs_box != 300 {
-        n.push(format!(
-            "This preset departs from the paper's 300 + 40 epochs at lr 5e-5 (it has {} + {} epochs at lr {}): a short schedule needs a larger step. Figures are not comparable in size with the paper's.",
-            p.epochs_box, p.epochs_presence, p.learning_rate
-        ));
-    }
     match calibration {
         Some(c) => n.push(format!(
             "Radar homography: reprojection error median {:.2} px, max {:.2} px.",

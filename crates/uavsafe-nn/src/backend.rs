@@ -1,6 +1,8 @@
 //! Backend selection. Model code is backend-free (burn 0.22 tensors take their backend from the
 //! `Device`); this picks the device: `flex` (pure-Rust CPU, always built), `wgpu` (Vulkan, cargo
-//! feature `wgpu`) or `cuda` (cargo feature `cuda`, needs the CUDA toolkit; not built in CI).
+//! feature `wgpu`), `cuda` (cargo feature `cuda`, needs the CUDA toolkit; not built in CI) or
+//! `tch` (cargo feature `tch`: burn's LibTorch backend on the libtorch of a pip-installed PyTorch;
+//! not built in CI).
 
 use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
@@ -18,6 +20,8 @@ pub enum BackendKind {
     Wgpu,
     /// burn's CUDA backend.
     Cuda,
+    /// burn's LibTorch backend on the CPU (deprecated upstream in burn 0.22, still shipped).
+    Tch,
 }
 
 /// Backend options of a run.
@@ -39,6 +43,9 @@ impl BackendConfig {
             BackendKind::Wgpu => Ok(Device::vulkan(Default::default())),
             #[cfg(feature = "cuda")]
             BackendKind::Cuda => Ok(Device::cuda(self.gpu)),
+            #[cfg(feature = "tch")]
+            #[allow(deprecated)]
+            BackendKind::Tch => Ok(Device::libtorch()),
             #[allow(unreachable_patterns)]
             other => Err(NnError::Backend(other.name().into())),
         }
@@ -52,6 +59,7 @@ impl BackendKind {
             BackendKind::Flex => "flex",
             BackendKind::Wgpu => "wgpu",
             BackendKind::Cuda => "cuda",
+            BackendKind::Tch => "tch",
         }
     }
 }

@@ -28,6 +28,36 @@ pub struct BenchResult {
     pub steps: usize,
     /// Phase-1 training samples per second: forward, berHu, backward, Adam step.
     pub samples_per_s: f64,
+    /// CPU threads the backend may use (`RAYON_NUM_THREADS`, else the available cores).
+    pub threads: usize,
+    /// Mean seconds per timed step in the forward pass and berHu (until the loss is read). The
+    /// forward / backward / Adam split is exact on synchronous backends (flex); on asynchronous
+    /// ones (wgpu, cuda) work queued by one part may be counted in the next.
+    pub forward_s: f64,
+    /// Mean seconds per timed step in the backward pass (gradients of all parameters).
+    pub backward_s: f64,
+    /// Mean seconds per timed step in the Adam update.
+    pub optimizer_s: f64,
+    /// Peak resident memory of this process so far, in MiB (Linux `VmHWM`; `None` elsewhere).
+    pub peak_rss_mb: Option<f64>,
+}
+
+/// The thread count rayon (and so the flex backend) uses.
+fn threads() -> usize {
+    std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .filter(|&n| n > 0)
+        .or_else(|| std::thread::available_parallelism().ok().map(|n| n.get()))
+        .unwrap_or(1)
+}
+
+/// Peak resident set size of this process in MiB, from `/proc/self/status`.
+fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
 }
 
 /// Times `steps` phase-1 training steps of `batch` synthetic present samples with the model,
@@ -50,7 +80,7 @@ pub fn bench_train(config: &TrainConfig, batch: usize, steps: usize) -> Result<B
     let samples: Vec<_> = (0..batch).map(|i| src.sample(i)).collect();
     let buf = stack(&samples);
     let targets: Vec<f32> = samples.iter().flat_map(|s| s.bbox).collect();
-    let mut timed = 0.0;
+    let (mut forward, mut backward, mut update) = (0.0, 0.0, 0.0);
     for step in 0..=steps {
         let t0 = Instant::now();
         let x = input_tensor(buf.clone(), batch, h, w, &device);
@@ -66,7 +96,9 @@ pub fn bench_train(config: &TrainConfig, batch: usize, steps: usize) -> Result<B
             .convert::<f32>()
             .try_to_vec()
             .map_err(|e| NnError::Tensor(format!("{e:?}")))?;
+        let t1 = Instant::now();
         let grads = GradientsParams::from_grads(loss.backward(), &model);
+        let t2 = Instant::now();
         model = optim.step(config.learning_rate, model, grads);
         // Reading one weight back waits for the step to finish on asynchronous backends.
         let _: Vec<f32> = model
@@ -83,9 +115,12 @@ pub fn bench_train(config: &TrainConfig, batch: usize, steps: usize) -> Result<B
             })
             .unwrap_or_default();
         if step > 0 {
-            timed += t0.elapsed().as_secs_f64();
+            forward += (t1 - t0).as_secs_f64();
+            backward += (t2 - t1).as_secs_f64();
+            update += t2.elapsed().as_secs_f64();
         }
     }
+    let timed = forward + backward + update;
     Ok(BenchResult {
         backend: config.backend.kind.name().to_string(),
         batch,
@@ -93,5 +128,10 @@ pub fn bench_train(config: &TrainConfig, batch: usize, steps: usize) -> Result<B
         width: w,
         steps,
         samples_per_s: (batch * steps) as f64 / timed,
+        threads: threads(),
+        forward_s: forward / steps as f64,
+        backward_s: backward / steps as f64,
+        optimizer_s: update / steps as f64,
+        peak_rss_mb: peak_rss_mb(),
     })
 }

@@ -15,7 +15,7 @@ use uavsafe_sensors::{Event, Trigger};
 
 use crate::altimeter::{Altimeter, AltimeterConfig};
 use crate::aps::{ApsConfig, ApsSensor};
-use crate::condition::Condition;
+use crate::condition::{Condition, SensorFaults};
 use crate::drone::{DronePose, DroneTrajectory, FlightMode};
 use crate::dvs::{DvsConfig, DvsSimulator};
 use crate::error::SimError;
@@ -124,6 +124,7 @@ mod stream {
     pub const ALTIMETER: u64 = 7;
     pub const IMU: u64 = 8;
     pub const LENS: u64 = 9;
+    pub const FAULTS: u64 = 10;
 }
 
 /// The RNG of stream `s` of seed `seed`.
@@ -277,6 +278,9 @@ pub fn run(
     let mut imu = ImuModel::new(cfg.imu, cfg.mount, rng_for(seed, stream::IMU));
     let mut alt = Altimeter::new(cfg.altimeter, rng_for(seed, stream::ALTIMETER));
     let mut radar_rng = rng_for(seed, stream::RADAR);
+    let faults = SensorFaults::new(conditions, w, h, &mut rng_for(seed, stream::FAULTS));
+    // Events up to this time have been written.
+    let mut emitted_us = i64::MIN;
     let mut stats = AcquisitionStats {
         duration_s,
         ..Default::default()
@@ -372,10 +376,12 @@ pub fn run(
                 stats.aps_s += t0.elapsed().as_secs_f64();
                 // Everything up to the end of this exposure goes out in time order per stream.
                 let cut = events.partition_point(|e| e.t_us <= end);
-                sink.events(&events[..cut])?;
-                stats.events += cut;
-                stats.events_on += events[..cut].iter().filter(|e| e.on).count();
-                events.drain(..cut);
+                let mut out: Vec<Event> = events.drain(..cut).collect();
+                faults.apply_dvs(&mut out, emitted_us.max(-1), end);
+                emitted_us = end;
+                sink.events(&out)?;
+                stats.events += out.len();
+                stats.events_on += out.iter().filter(|e| e.on).count();
                 sink.frame(&frame)?;
                 stats.frames += 1;
                 if let Some(l) = label.take() {
@@ -397,6 +403,10 @@ pub fn run(
             let tr = (next_radar as f64 * radar_us).round() as i64;
             let t0 = Instant::now();
             let ts = tr as f64 * 1e-6;
+            if faults.radar_off(ts) {
+                next_radar += 1;
+                continue;
+            }
             let p = setup.drone.pose(ts);
             let person = setup
                 .walker
@@ -426,14 +436,16 @@ pub fn run(
         while alt.next_time_us() < horizon {
             let ta = alt.next_time_us();
             let p = setup.drone.pose(ta as f64 * 1e-6);
-            if let Some(v) = alt.read(&setup.world, &p) {
+            let reading = alt.read(&setup.world, &p);
+            if let Some(v) = faults.altimeter(ta as f64 * 1e-6, reading) {
                 sink.altitude(ta, v)?;
                 stats.altimeter_rows += 1;
             }
         }
         progress(horizon as f64 * 1e-6);
     }
-    if !events.is_empty() {
+    if let Some(last) = events.last().map(|e| e.t_us) {
+        faults.apply_dvs(&mut events, emitted_us.max(-1), last);
         sink.events(&events)?;
         stats.events += events.len();
         stats.events_on += events.iter().filter(|e| e.on).count();

@@ -30,10 +30,13 @@ pub enum What {
         /// Compute backend.
         #[arg(long, default_value = "flex")]
         backend: crate::cmd::train::Backend,
-        /// Print one JSON object (`backend`, `batch`, `height`, `width`, `samples_per_s`).
+        /// Print one JSON object (`backend`, `batch`, `height`, `width`, `steps`, `samples_per_s`,
+        /// `threads`, `forward_s`, `backward_s`, `optimizer_s`, `peak_rss_mb`).
         #[arg(long)]
         json: bool,
     },
+    /// Inference ms/frame at batch 1: burn flex, tract and onnxruntime on the same weights.
+    Infer(crate::cmd::bench_infer::Args),
 }
 
 /// Runs the subcommand.
@@ -58,11 +61,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 println!("{}", serde_json::to_string(&r)?);
             } else {
                 println!(
-                    "{}: {:.2} samples/s (batch {}, 6×{}×{}, {} steps)",
-                    r.backend, r.samples_per_s, r.batch, r.height, r.width, r.steps
+                    "{}: {:.2} samples/s (batch {}, 6×{}×{}, {} steps, {} threads); \
+                     per step: forward {:.3} s, backward {:.3} s, Adam {:.3} s; peak RSS {}",
+                    r.backend,
+                    r.samples_per_s,
+                    r.batch,
+                    r.height,
+                    r.width,
+                    r.steps,
+                    r.threads,
+                    r.forward_s,
+                    r.backward_s,
+                    r.optimizer_s,
+                    r.peak_rss_mb
+                        .map_or_else(|| "unknown".to_string(), |m| format!("{m:.0} MiB"))
                 );
             }
         }
+        What::Infer(a) => crate::cmd::bench_infer::run(a)?,
     }
     Ok(())
 }

@@ -8,8 +8,14 @@ use uavsafe_experiment::SensorSet;
 #[derive(clap::Args)]
 pub struct Args {
     /// A run folder, its `model/` folder or a checkpoint folder.
+    #[arg(long, required_unless_present = "onnx", conflicts_with = "onnx")]
+    pub model: Option<PathBuf>,
+    /// An exported ONNX file (`uavsafe export`, float or int8) to score instead of a checkpoint.
     #[arg(long)]
-    pub model: PathBuf,
+    pub onnx: Option<PathBuf>,
+    /// Engine that runs `--onnx`: tract, onnxruntime, or auto (onnxruntime if it loads).
+    #[arg(long, default_value = "auto", requires = "onnx")]
+    pub engine: String,
     /// Dataset folder (with dataset.toml).
     #[arg(long)]
     pub data: PathBuf,
@@ -47,18 +53,45 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             })
             .collect::<anyhow::Result<_>>()?,
     };
-    let scratch = args
-        .scratch
-        .clone()
-        .unwrap_or_else(|| args.model.join("eval-cache"));
-    let e = uavsafe_experiment::evaluate_model(
-        &args.model,
-        &args.data,
-        args.recordings.as_deref(),
-        &sets,
-        &args.backend.config(),
-        &scratch,
-    )?;
+    let e = match (&args.model, &args.onnx) {
+        (Some(model), _) => {
+            let scratch = args
+                .scratch
+                .clone()
+                .unwrap_or_else(|| model.join("eval-cache"));
+            uavsafe_experiment::evaluate_model(
+                model,
+                &args.data,
+                args.recordings.as_deref(),
+                &sets,
+                &args.backend.config(),
+                &scratch,
+            )?
+        }
+        (None, Some(onnx)) => {
+            let kind: uavsafe_deploy::EngineKind = args.engine.parse()?;
+            anyhow::ensure!(
+                kind != uavsafe_deploy::EngineKind::Burn,
+                "--engine burn runs checkpoints; use --model for those"
+            );
+            let scratch = args.scratch.clone().unwrap_or_else(|| {
+                onnx.parent()
+                    .unwrap_or(std::path::Path::new("."))
+                    .join("eval-cache")
+            });
+            let mut engine = uavsafe_deploy::open_engine(kind, onnx)?;
+            eprintln!("running {} with {}", onnx.display(), engine.name());
+            uavsafe_deploy::evaluate::evaluate_engine(
+                engine.as_mut(),
+                &onnx.display().to_string(),
+                &args.data,
+                args.recordings.as_deref(),
+                &sets,
+                &scratch,
+            )?
+        }
+        (None, None) => unreachable!("clap requires --model or --onnx"),
+    };
     if args.json {
         println!("{}", serde_json::to_string(&e)?);
     } else {

@@ -16,8 +16,8 @@ pub struct Args {
     #[arg(long, default_value = "quick")]
     pub preset: String,
     /// Output folder; running the same command again resumes an interrupted experiment.
-    #[arg(long)]
-    pub out: PathBuf,
+    #[arg(long, required_unless_present = "dry_run")]
+    pub out: Option<PathBuf>,
     /// A dataset folder (with dataset.toml) to use instead of simulating one.
     #[arg(long)]
     pub data: Option<PathBuf>,
@@ -27,6 +27,13 @@ pub struct Args {
     /// Compute backend.
     #[arg(long, default_value = "flex")]
     pub backend: crate::cmd::train::Backend,
+    /// Print the plan (datasets, folds, runs, epochs, estimated CPU cost) and exit without
+    /// simulating or training anything.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// With --dry-run: print the plan and estimate as one JSON object.
+    #[arg(long, requires = "dry_run")]
+    pub json: bool,
 }
 
 /// Runs the subcommand.
@@ -36,10 +43,56 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         anyhow::ensure!(!seeds.is_empty(), "--seeds needs at least one seed");
         plan.seeds = seeds;
     }
+    if args.dry_run {
+        let manifest = match &args.data {
+            Some(d) => Some(
+                uavsafe_data::DatasetManifest::load(d)
+                    .with_context(|| format!("dataset {}", d.display()))?,
+            ),
+            None => None,
+        };
+        let estimate = plan.estimate(manifest.as_ref())?;
+        if args.json {
+            let j = serde_json::json!({ "plan": plan, "estimate": estimate });
+            println!("{}", serde_json::to_string_pretty(&j)?);
+        } else {
+            print!("{}", estimate.to_text());
+            println!(
+                "test-time sensor sets: {}",
+                plan.sensor_sets
+                    .iter()
+                    .map(|s| s.key())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            for c in &plan.conditions {
+                println!("test condition {}", c.describe());
+            }
+            for d in plan.deviations() {
+                println!("deviation from the paper: {d}");
+            }
+            println!(
+                "batch {}, Adam lr {}, seeds {:?}, data: {}",
+                plan.batch_size,
+                plan.learning_rate,
+                plan.seeds,
+                args.data.as_ref().map_or_else(
+                    || format!(
+                        "simulated ({} acquisitions × {} s)",
+                        plan.sim.only.as_ref().map_or(30, Vec::len),
+                        plan.sim.duration_s
+                    ),
+                    |d| d.display().to_string()
+                )
+            );
+        }
+        return Ok(());
+    }
+    let out = args.out.clone().context("--out is required")?;
     let ctx = Context {
         plan,
         data: args.data,
-        out: args.out.clone(),
+        out: out.clone(),
         revision: crate::revision(),
         backend: args.backend.config(),
     };
@@ -69,13 +122,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ControlFlow::Continue(())
     };
     let results = uavsafe_experiment::run(&ctx, &mut on_event)
-        .with_context(|| format!("experiment in {}", args.out.display()))?;
+        .with_context(|| format!("experiment in {}", out.display()))?;
     if let Some(b) = runs {
         b.finish_and_clear();
     }
     eprintln!(
         "wrote {}/report.md and results.json ({:.0} s)",
-        args.out.display(),
+        out.display(),
         results.wall_s
     );
     for (model, row) in &results.peak_f1 {

@@ -1,10 +1,13 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod bench_infer;
 pub mod calibrate;
 pub mod convert;
+pub mod detect;
 pub mod eval;
 pub mod experiment;
+pub mod export;
 pub mod inspect;
 pub mod preview;
 pub mod simulate;

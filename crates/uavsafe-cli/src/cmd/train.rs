@@ -21,6 +21,8 @@ pub enum Backend {
     Wgpu,
     /// burn's CUDA backend (build with `--features cuda`).
     Cuda,
+    /// burn's LibTorch backend on the CPU (build with `--features uavsafe-nn/tch`).
+    Tch,
 }
 
 impl Backend {
@@ -30,6 +32,7 @@ impl Backend {
             Backend::Flex => BackendKind::Flex,
             Backend::Wgpu => BackendKind::Wgpu,
             Backend::Cuda => BackendKind::Cuda,
+            Backend::Tch => BackendKind::Tch,
         };
         BackendConfig {
             kind,

@@ -1,0 +1,212 @@
+//! `uavsafe detect`: live detection on a recording replayed as sensor streams, with the
+//! sensor-health monitor; JSON lines per frame, an optional annotated GIF, and a JSON summary
+//! (engine, frames, fps, latency mean/std/p99, faults flagged) as the last line on stdout.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+use serde::Serialize;
+use uavsafe_data::{Calibration, Recording, TensorSpec};
+use uavsafe_deploy::engine::{EngineKind, open_engine};
+use uavsafe_live::annotate::GifAnnotator;
+use uavsafe_live::{DetectOptions, FrameResult, HealthConfig, Inference, detect};
+
+/// Arguments of `uavsafe detect`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Recording folder (format v1).
+    #[arg(long)]
+    pub recording: PathBuf,
+    /// A checkpoint (run, model or checkpoint folder) or an exported `.onnx` file.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Inference engine: auto (onnxruntime if its library loads, else tract, for an ONNX file;
+    /// burn for a checkpoint), burn, tract or onnxruntime.
+    #[arg(long, default_value = "auto")]
+    pub engine: String,
+    /// Write the per-frame JSON lines to this file instead of stdout.
+    #[arg(long)]
+    pub json_out: Option<PathBuf>,
+    /// Write an annotated GIF of the first `--gif-frames` frames.
+    #[arg(long)]
+    pub gif: Option<PathBuf>,
+    /// Frames in the GIF.
+    #[arg(long, default_value_t = 300)]
+    pub gif_frames: usize,
+    /// Replay the recording this many times (latency statistics over ≥ 10 000 frames).
+    #[arg(long = "loop", default_value_t = 1)]
+    pub loops: u32,
+    /// Presence threshold; the default 0.5 is the arg-max of the 2-way softmax.
+    #[arg(long, default_value_t = 0.5)]
+    pub threshold: f32,
+    /// calibration.toml for the radar channel; default: the one beside the recording (its
+    /// dataset folder), else the radar channel stays zero.
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Report sensor faults but feed the model the raw tensor (no zeroing).
+    #[arg(long)]
+    pub no_zeroing: bool,
+}
+
+/// A JSON line: the frame's result and its label, when the recording has one.
+#[derive(Serialize)]
+struct Line<'a> {
+    #[serde(flatten)]
+    result: &'a FrameResult,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    true_present: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    true_box: Option<[f32; 4]>,
+}
+
+fn find_calibration(args: &Args) -> anyhow::Result<Option<Calibration>> {
+    let path = match &args.calibration {
+        Some(p) => Some(p.clone()),
+        None => args
+            .recording
+            .parent()
+            .map(|d| d.join("calibration.toml"))
+            .filter(|p| p.is_file()),
+    };
+    match path {
+        Some(p) => Ok(Some(Calibration::load(&p)?)),
+        None => {
+            eprintln!(
+                "note: no calibration.toml beside {} (give --calibration): the radar channel stays zero",
+                args.recording.display()
+            );
+            Ok(None)
+        }
+    }
+}
+
+/// The integer downscale that gives the model's input size for the recording's camera.
+fn downscale_for(rec: &Recording, (h, w): (usize, usize), model: &Path) -> anyhow::Result<u32> {
+    let k = &rec.meta().intrinsics;
+    (1..=k.height.max(1))
+        .find(|&s| (k.height / s) as usize == h && (k.width / s) as usize == w)
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "{}: the model takes {h}×{w}, which is no integer downscale of the recording's \
+                 {}×{} camera",
+                model.display(),
+                k.height,
+                k.width
+            )
+        })
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    anyhow::ensure!(args.loops >= 1, "--loop must be at least 1");
+    let kind: EngineKind = args
+        .engine
+        .parse()
+        .with_context(|| format!("--engine {}", args.engine))?;
+    let rec = Recording::open(&args.recording)?;
+    for w in rec.warnings() {
+        eprintln!("warning: {w}");
+    }
+    let mut engine = open_engine(kind, &args.model)
+        .with_context(|| format!("opening {}", args.model.display()))?;
+    let dims = engine.input_dims();
+    let downscale = downscale_for(&rec, dims, &args.model)?;
+    let calibration = find_calibration(&args)?;
+    let opts = DetectOptions {
+        spec: TensorSpec { downscale },
+        projector: calibration
+            .as_ref()
+            .map(|c| c.projector(rec.meta().radar.d_max_m)),
+        health: HealthConfig::default(),
+        threshold: args.threshold,
+        loops: args.loops,
+        zero_failed: !args.no_zeroing,
+    };
+    let engine_name = engine.name();
+    eprintln!(
+        "{}: {} frames × {} loop(s) through {engine_name} at 6×{}×{}",
+        rec.meta().name,
+        rec.labels().len(),
+        args.loops,
+        dims.0,
+        dims.1
+    );
+    let mut out: Box<dyn Write> = match &args.json_out {
+        Some(p) => Box::new(BufWriter::new(
+            File::create(p).with_context(|| format!("creating {}", p.display()))?,
+        )),
+        None => Box::new(BufWriter::new(std::io::stdout().lock())),
+    };
+    let mut gif = match &args.gif {
+        Some(p) => Some(GifAnnotator::create(p, 33, args.gif_frames)?),
+        None => None,
+    };
+    let pb = crate::progress::bar(
+        rec.labels().len() as u64 * args.loops as u64,
+        format!("detecting ({engine_name})"),
+    );
+    let summary = detect(
+        &rec,
+        engine_name,
+        &opts,
+        |t| {
+            let o = engine.infer(t, 1).map_err(|e| e.to_string())?;
+            match (o.boxes.first(), o.presence.first()) {
+                (Some(b), Some(p)) => Ok(Inference {
+                    bbox: *b,
+                    presence: *p,
+                }),
+                _ => Err("engine returned no sample".to_string()),
+            }
+        },
+        |r, f| {
+            pb.inc(1);
+            let label = rec.label(r.frame);
+            let line = Line {
+                result: r,
+                true_present: label.map(|l| l.present),
+                true_box: label.filter(|l| l.present).map(|l| l.bbox),
+            };
+            let io = |source| uavsafe_live::LiveError::Io {
+                path: args.json_out.clone().unwrap_or_else(|| "stdout".into()),
+                source,
+            };
+            serde_json::to_writer(&mut out, &line).map_err(|e| io(e.into()))?;
+            out.write_all(b"\n").map_err(io)?;
+            if let Some(g) = gif.as_mut()
+                && r.loop_index == 0
+            {
+                // The tensor as the model saw it (failed modalities zeroed).
+                g.add(&f.tensor, dims.0, dims.1, r, label)?;
+            }
+            Ok(())
+        },
+    )?;
+    pb.finish_and_clear();
+    out.flush()?;
+    drop(out);
+    if let Some(g) = gif {
+        let n = g.frames();
+        let p = g.finish()?;
+        eprintln!("wrote {} ({n} frames)", p.display());
+    }
+    if !summary.radar_sync_seen {
+        eprintln!(
+            "note: no radar frame-start pulse in the recording's trigger stream: missing radar frames cannot be noticed"
+        );
+    }
+    eprintln!(
+        "{} frames, {:.1} frames/s (preprocessing {:.2} ms + inference {:.2} ms per frame), \
+         latency p99 {:.2} ms, {} fault episode(s)",
+        summary.frames,
+        summary.fps,
+        summary.preprocess.mean_ms,
+        summary.inference.mean_ms,
+        summary.latency_ms_p99,
+        summary.faults_flagged
+    );
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(())
+}

@@ -1,0 +1,66 @@
+//! The crate's error type.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in export, quantisation and inference.
+#[derive(Debug, thiserror::Error)]
+pub enum DeployError {
+    /// A file could not be read, written or renamed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The model (checkpoint) could not be loaded.
+    #[error(transparent)]
+    Nn(#[from] uavsafe_nn::NnError),
+    /// The calibration dataset could not be read.
+    #[error(transparent)]
+    Data(#[from] uavsafe_data::DataError),
+    /// The dataset's calibration could not be found or estimated.
+    #[error(transparent)]
+    Experiment(#[from] uavsafe_experiment::ExperimentError),
+    /// Metrics could not be computed.
+    #[error(transparent)]
+    Eval(#[from] uavsafe_eval::EvalError),
+    /// An ONNX file is not what this crate expects (wrong inputs/outputs, unparsable protobuf).
+    #[error("{path}: {message}")]
+    Model {
+        /// The file.
+        path: PathBuf,
+        /// What was expected.
+        message: String,
+    },
+    /// The input passed to an engine does not have the shape the model expects.
+    #[error("input: {0}")]
+    Input(String),
+    /// burn-onnx could not capture or lower the forward pass.
+    #[error("ONNX export: {0}")]
+    Export(String),
+    /// tract failed to load, optimise or run a model.
+    #[error("tract: {0}")]
+    Tract(String),
+    /// onnxruntime could not be found, loaded or run.
+    #[error("onnxruntime: {0}")]
+    OnnxRuntime(String),
+    /// The engine name is not one of burn, tract, onnxruntime, auto.
+    #[error("unknown engine {0:?} (expected burn, tract, onnxruntime or auto)")]
+    UnknownEngine(String),
+    /// Quantisation failed.
+    #[error("int8: {0}")]
+    Quantize(String),
+}
+
+impl DeployError {
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        DeployError::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}
+
+/// Result alias for this crate.
+pub type Result<T, E = DeployError> = std::result::Result<T, E>;
