@@ -551,7 +551,7 @@ fn node(op: &str, name: &str, inputs: &[&str], output: &str, axis: Option<i64>) 
 
 fn f32_values(t: &TensorProto) -> Result<Vec<f32>, String> {
     if !t.raw_data.is_empty() {
-        if t.raw_data.len() % 4 != 0 {
+        if !t.raw_data.len().is_multiple_of(4) {
             return Err(format!("raw_data of {} bytes is not f32", t.raw_data.len()));
         }
         Ok(t.raw_data
