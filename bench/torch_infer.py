@@ -31,17 +31,7 @@ class TwoHeads(CrossFusion):
         self.p_fc2 = nn.Linear(hidden, 2)
 
     def forward(self, x):
-        pool = lambda t: F.max_pool2d(t, 3, 2, ceil_mode=True)
-        h = pool(F.max_pool2d(x[:, 3:6], 3, 2))
-        taps = [h, pool(h), pool(pool(h))]
-        y = F.relu(self.conv1(x))
-        k = 0
-        for level, n in enumerate(self.stage_lens):
-            y = torch.cat([pool(y), taps[level]], 1)
-            for _ in range(n):
-                y = self.fires[k](y)
-                k += 1
-        y = torch.cat([y, taps[2]], 1)
+        y = self.features(x)
         b = F.relu(self.reduce(y)).flatten(1)
         p = F.relu(self.p_reduce(y)).flatten(1)
         box = torch.sigmoid(self.fc2(F.relu(self.fc1(b))))

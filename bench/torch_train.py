@@ -58,7 +58,8 @@ class CrossFusion(nn.Module):
         self.fc1 = nn.Linear(reduce * out_len(height) * out_len(width), hidden)
         self.fc2 = nn.Linear(hidden, 4)
 
-    def forward(self, x):
+    def features(self, x):
+        """The backbone with the highway taps: the map both heads read."""
         pool = lambda t: F.max_pool2d(t, 3, 2, ceil_mode=True)
         h = pool(F.max_pool2d(x[:, 3:6], 3, 2))
         taps = [h, pool(h), pool(pool(h))]
@@ -69,8 +70,10 @@ class CrossFusion(nn.Module):
             for _ in range(n):
                 y = self.fires[k](y)
                 k += 1
-        y = torch.cat([y, taps[2]], 1)
-        y = F.relu(self.reduce(y)).flatten(1)
+        return torch.cat([y, taps[2]], 1)
+
+    def forward(self, x):
+        y = F.relu(self.reduce(self.features(x))).flatten(1)
         return torch.sigmoid(self.fc2(F.relu(self.fc1(y))))
 
 

@@ -23,8 +23,8 @@ use tract_onnx::pb::{
 use tract_onnx::prelude::*;
 
 use crate::error::DeployError;
-use crate::evaluate::open_dataset;
 use crate::onnx_io::{input_shape, read_model, write_model};
+use uavsafe_experiment::open_test_dataset;
 
 /// How activation ranges are taken from the calibration outputs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -75,9 +75,7 @@ pub fn calibration_frames(
     scratch: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<Vec<f32>>, DeployError> {
-    let manifest = uavsafe_data::DatasetManifest::load(data)?;
-    let names: Vec<String> = manifest.recordings.iter().map(|e| e.name.clone()).collect();
-    let ds = open_dataset(data, &names, height, scratch)?;
+    let (_, ds) = open_test_dataset(data, None, height, scratch)?;
     if ds.is_empty() || n == 0 {
         return Err(qerr(format!(
             "{}: no calibration frames ({} in the dataset, {n} asked for)",

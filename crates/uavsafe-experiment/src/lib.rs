@@ -16,7 +16,7 @@ pub mod source;
 pub mod timing;
 
 pub use error::ExperimentError;
-pub use evaluate::{ModelEvaluation, evaluate_model};
+pub use evaluate::{ModelEvaluation, evaluate_model, open_test_dataset, summarize};
 pub use plan::{ExperimentPlan, FoldPlan, ModelKind, PlanEstimate, SimPlan, TestCondition};
 pub use runner::{Context, Event, run};
 pub use sensor_set::SensorSet;
