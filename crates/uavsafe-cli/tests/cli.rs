@@ -97,6 +97,8 @@ fn tiny_experiment_runs_end_to_end_and_resumes() {
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap())
             .unwrap();
     assert!(results["wall_s"].as_f64().unwrap() > 0.0);
+    let prior = results["prior_peak_f1"].as_f64().expect("prior_peak_f1");
+    assert!((0.0..=1.0).contains(&prior), "prior baseline {prior}");
     for model in ["blackin", "saul", "early_fusion", "rgb_only", "dvs_only"] {
         for sensors in ["all", "rgb_fault", "no_dvs", "no_radar"] {
             let cell = &results["peak_f1"][model][sensors];

@@ -65,17 +65,20 @@ fn qerr(msg: impl Into<String>) -> DeployError {
     DeployError::Quantize(msg.into())
 }
 
-/// `n` frames spread evenly over every recording of the dataset in `data`, as tensors of
-/// `6 × height × width` (the same tensors `uavsafe eval` builds). `progress(done, total)`.
+/// `n` frames spread evenly over the `recordings` of the dataset in `data` (all of them when
+/// `None`), as tensors of `6 × height × width` (the same tensors `uavsafe eval` builds).
+/// Calibrate on training recordings, not on the ones the int8 model is evaluated on.
+/// `progress(done, total)`.
 pub fn calibration_frames(
     data: &Path,
+    recordings: Option<&[String]>,
     height: usize,
     width: usize,
     n: usize,
     scratch: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<Vec<f32>>, DeployError> {
-    let (_, ds) = open_test_dataset(data, None, height, scratch)?;
+    let (_, ds) = open_test_dataset(data, recordings, height, scratch)?;
     if ds.is_empty() || n == 0 {
         return Err(qerr(format!(
             "{}: no calibration frames ({} in the dataset, {n} asked for)",

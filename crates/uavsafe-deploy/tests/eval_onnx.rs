@@ -59,7 +59,7 @@ fn onnx_in_tract_scores_like_burn_on_a_simulated_recording() {
         assert!((x.peak_f1.f1 - y.peak_f1.f1).abs() < 1e-3, "{k}");
     }
 
-    let frames = calibration_frames(&data, 65, 86, 8, &scratch, &mut |_, _| {}).unwrap();
+    let frames = calibration_frames(&data, None, 65, 86, 8, &scratch, &mut |_, _| {}).unwrap();
     assert_eq!(frames.len(), 8);
     assert!(frames.iter().all(|f| f.len() == 6 * 65 * 86));
     // Spread over the recording: not eight copies of one frame.

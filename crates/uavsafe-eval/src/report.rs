@@ -147,6 +147,10 @@ pub struct Results {
     /// invocations that did the work (a resumed stage that had finished adds nothing).
     #[serde(default)]
     pub stages: BTreeMap<String, StageTime>,
+    /// Pooled peak F1 of the prior baseline (every test frame called present with the mean box
+    /// of the training frames): the floor a trained model must clear.
+    #[serde(default)]
+    pub prior_peak_f1: Option<f64>,
 }
 
 fn default_fusion_model() -> String {
@@ -193,6 +197,7 @@ impl Results {
             deviations: Vec::new(),
             conditions: BTreeMap::new(),
             stages: BTreeMap::new(),
+            prior_peak_f1: None,
         })
     }
 
@@ -595,6 +600,15 @@ fn render_markdown(r: &Results, plots: &[(String, String, Labels)]) -> String {
          over the test frames of all folds pooled; mean ± sample standard deviation over n seeds.\n\n",
     );
     table_md(&mut o, &r.peak_f1);
+    if let Some(prior) = r.prior_peak_f1 {
+        let _ = writeln!(
+            o,
+            "\nFloor: a detector that ignores its input, calling every test frame present with the \
+             mean box of the training frames, reaches a peak F1 of {prior:.3} on the same frames. \
+             A model near that figure has learned little about where the person is; differences \
+             between models smaller than their standard deviations are not findings."
+        );
+    }
     o.push_str("\n## Average precision\n\n");
     o.push_str("All-point interpolated AP (VOC 2010+) of the same pooled curves; mean ± std over n seeds.\n\n");
     table_md(&mut o, &r.ap);

@@ -71,6 +71,7 @@ fn hand_made() -> Results {
                 },
             ),
         ]),
+        prior_peak_f1: Some(0.125),
     }
 }
 
@@ -93,6 +94,10 @@ fn report_md_holds_the_paper_form_table_and_gain_rows() {
         md.contains("| SAUL | 0.690 ± 0.020 (n=3) | 0.585 ± 0.030 (n=3) | 0.400 ± 0.040 (n=3) |\n")
     );
     assert!(md.contains("| Early fusion | 0.750 ± 0.050 (n=3) | – | – |\n"));
+    assert!(
+        md.contains("reaches a peak F1 of 0.125 on the same frames"),
+        "{md}"
+    );
     // Rows in model order.
     let pos = |s: &str| md.find(s).unwrap();
     assert!(pos("| BlackIn |") < pos("| SAUL |") && pos("| SAUL |") < pos("| Early fusion |"));

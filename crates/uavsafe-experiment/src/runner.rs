@@ -261,6 +261,7 @@ pub fn run(
     let _ = on_event(Event::Stage("aggregating".into()));
     let clock = Clock::start();
     let mut results = aggregate(ctx, &folds, &conditions.ready, 0.0)?;
+    results.prior_peak_f1 = Some(prior_baseline(ctx, &data_dir, &folds)?);
     results.sample_frames = sample_frames(ctx, &data_dir, &folds)?;
     results.notes = notes(ctx, &data_dir, calibration.as_ref());
     results.notes.extend(conditions.notes.iter().cloned());
@@ -729,6 +730,56 @@ fn aggregate(
         }
     }
     Ok(Results::from_runs(wall_s, runs)?)
+}
+
+/// Pooled peak F1 of the prior baseline: every test frame called present with the mean box of the
+/// fold's training frames (what a detector that ignores its input can reach; the floor the trained
+/// models must clear).
+fn prior_baseline(ctx: &Context, data: &Path, folds: &[Fold]) -> Result<f64, ExperimentError> {
+    let (Some(model), Some(seed)) = (ctx.plan.models.first(), ctx.plan.seeds.first()) else {
+        return Ok(0.0);
+    };
+    let mut fold_preds = Vec::with_capacity(folds.len());
+    for f in folds {
+        let (mut sum, mut n) = ([0f64; 4], 0usize);
+        for name in &f.train {
+            for l in Recording::open(&data.join(name))?.labels() {
+                if l.present {
+                    for (s, v) in sum.iter_mut().zip(l.bbox) {
+                        *s += v as f64;
+                    }
+                    n += 1;
+                }
+            }
+        }
+        let mean = sum.map(|s| (s / n.max(1) as f64) as f32);
+        let p = read_predictions(
+            &ctx.out
+                .join("runs")
+                .join(model.key())
+                .join(format!("seed-{seed}"))
+                .join(&f.name)
+                .join("predictions.json"),
+        )?;
+        let preds = vec![
+            uavsafe_eval::Prediction {
+                score: 1.0,
+                bbox: mean
+            };
+            p.truths.len()
+        ];
+        fold_preds.push((preds, p.truths));
+    }
+    let data: Vec<FoldData<'_>> = folds
+        .iter()
+        .zip(&fold_preds)
+        .map(|(f, (p, t))| FoldData {
+            name: &f.name,
+            predictions: p,
+            truths: t,
+        })
+        .collect();
+    Ok(uavsafe_eval::evaluate_folds(&data)?.pooled.peak_f1.f1)
 }
 
 /// A few test frames of the first fold with SAUL's boxes (all sensors and RGB fault) and the truth.

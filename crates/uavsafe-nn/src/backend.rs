@@ -25,24 +25,59 @@ pub enum BackendKind {
 }
 
 /// Backend options of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BackendConfig {
     /// The backend.
     pub kind: BackendKind,
-    /// GPU index for `cuda`.
+    /// GPU index for `cuda` and `wgpu` (the first one when `data_parallel` > 1).
     pub gpu: usize,
+    /// Data-parallel training over this many devices of `kind`: GPUs `gpu`, `gpu + 1`, …
+    /// (see [`crate::data_parallel`]). 1 (the default) trains on one device. On `flex` every
+    /// replica is the same CPU, which only exercises the mechanism.
+    pub data_parallel: usize,
+}
+
+impl Default for BackendConfig {
+    fn default() -> Self {
+        BackendConfig {
+            kind: BackendKind::Flex,
+            gpu: 0,
+            data_parallel: 1,
+        }
+    }
 }
 
 impl BackendConfig {
     /// The (plain, non-autodiff) device; an error if the backend is not compiled in.
     pub fn device(&self) -> Result<Device> {
+        self.device_at(self.gpu)
+    }
+
+    /// The devices of a data-parallel run, main device first: `data_parallel` of them
+    /// (an error if that is 0).
+    pub fn devices(&self) -> Result<Vec<Device>> {
+        if self.data_parallel == 0 {
+            return Err(NnError::Config(
+                "backend.data_parallel must be at least 1".into(),
+            ));
+        }
+        (self.gpu..self.gpu + self.data_parallel)
+            .map(|i| self.device_at(i))
+            .collect()
+    }
+
+    fn device_at(&self, #[allow(unused_variables)] index: usize) -> Result<Device> {
         match self.kind {
             BackendKind::Flex => Ok(Device::flex()),
             #[cfg(feature = "wgpu")]
-            BackendKind::Wgpu => Ok(Device::vulkan(Default::default())),
+            BackendKind::Wgpu => Ok(if index == 0 && self.data_parallel == 1 {
+                Device::vulkan(Default::default())
+            } else {
+                Device::vulkan(burn::tensor::DeviceKind::DiscreteGpu(index))
+            }),
             #[cfg(feature = "cuda")]
-            BackendKind::Cuda => Ok(Device::cuda(self.gpu)),
+            BackendKind::Cuda => Ok(Device::cuda(index)),
             #[cfg(feature = "tch")]
             #[allow(deprecated)]
             BackendKind::Tch => Ok(Device::libtorch()),

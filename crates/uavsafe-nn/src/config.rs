@@ -143,6 +143,11 @@ impl TrainConfig {
                 self.adam_epsilon
             )));
         }
+        if self.backend.data_parallel == 0 {
+            return Err(NnError::Config(
+                "backend.data_parallel must be at least 1".into(),
+            ));
+        }
         self.curriculum.validate()
     }
 }

@@ -9,6 +9,7 @@ pub mod bench;
 pub mod berhu;
 pub mod checkpoint;
 pub mod config;
+pub mod data_parallel;
 pub mod dropout;
 pub mod error;
 pub mod fire;

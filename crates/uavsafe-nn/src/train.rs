@@ -8,6 +8,9 @@
 //!
 //! Phase 1 iterates over the present frames only (absent frames carry no box loss), in batches of
 //! `batch_size` present frames; phase 2 over all frames.
+//!
+//! With `backend.data_parallel` > 1 each batch is split across that many devices
+//! ([`crate::data_parallel`]); the data order, dropout draws and optimizer are the same.
 
 use std::fs::{self, OpenOptions};
 use std::io::Write;
@@ -25,6 +28,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::berhu::{berhu, presence_cross_entropy};
 use crate::checkpoint::{self, EpochLoss, FORMAT_VERSION, TrainState};
 use crate::config::{Phase, TrainConfig};
+use crate::data_parallel;
 use crate::dropout;
 use crate::error::{NnError, Result};
 use crate::model::{INPUT_CHANNELS, Model};
@@ -84,7 +88,7 @@ pub fn optimizer(config: &TrainConfig) -> ModuleOptimizer {
     AdamConfig::new().with_epsilon(config.adam_epsilon).init()
 }
 
-fn scalar(t: Tensor<1>) -> Result<f64> {
+pub(crate) fn scalar(t: Tensor<1>) -> Result<f64> {
     let v = t
         .into_data()
         .convert::<f32>()
@@ -136,6 +140,8 @@ struct Run<'a, S: SampleSource> {
     val: Option<&'a S>,
     out: &'a Path,
     device: Device,
+    /// Every device of a data-parallel run (`device` first); one entry otherwise.
+    devices: Vec<Device>,
     revision: String,
     history: Vec<EpochLoss>,
     present_train: Option<Vec<usize>>,
@@ -249,13 +255,25 @@ impl<S: SampleSource> Run<'_, S> {
                     let samples = self.load(self.train, chunk)?;
                     let mut buf = stack(&samples);
                     dropout::apply(&mut buf, h * w, p, &mut drop_rng);
-                    let x = input_tensor(buf, samples.len(), h, w, &self.device);
-                    let loss = match phase {
-                        Phase::Box => box_loss(&model, x, &samples),
-                        Phase::Presence => presence_loss(&model, x, &samples),
+                    let loss_fn = match phase {
+                        Phase::Box => box_loss,
+                        Phase::Presence => presence_loss,
                     };
-                    let value = scalar(loss.clone())?;
-                    let grads = GradientsParams::from_grads(loss.backward(), &model);
+                    let (value, grads) = if self.devices.len() > 1 {
+                        data_parallel::sharded_gradients(
+                            &model,
+                            &self.devices,
+                            &buf,
+                            &samples,
+                            (h, w),
+                            &loss_fn,
+                        )?
+                    } else {
+                        let x = input_tensor(buf, samples.len(), h, w, &self.device);
+                        let loss = loss_fn(&model, x, &samples);
+                        let value = scalar(loss.clone())?;
+                        (value, GradientsParams::from_grads(loss.backward(), &model))
+                    };
                     model = optim.step(cfg.learning_rate, model, grads);
                     steps += 1;
                     sum += value * samples.len() as f64;
@@ -334,6 +352,16 @@ fn csv_row(e: &EpochLoss) -> String {
     format!("{phase},{},{},{val},{}\n", e.epoch, e.train_loss, e.steps)
 }
 
+/// The autodiff devices of the config's backend, main device first.
+fn autodiff_devices(config: &TrainConfig) -> Result<Vec<Device>> {
+    Ok(config
+        .backend
+        .devices()?
+        .into_iter()
+        .map(|d| d.autodiff())
+        .collect())
+}
+
 /// Trains a new run into `out_dir` (created; it must not hold a run already: see [`resume`]).
 /// `revision` (the program's source revision) is stored in every checkpoint.
 pub fn train<S: SampleSource>(
@@ -355,7 +383,8 @@ pub fn train<S: SampleSource>(
     fs::create_dir_all(out_dir).map_err(|e| NnError::io(out_dir, e))?;
     let cpath = out_dir.join("config.toml");
     fs::write(&cpath, config.to_toml()).map_err(|e| NnError::io(&cpath, e))?;
-    let device = config.backend.device()?.autodiff();
+    let devices = autodiff_devices(config)?;
+    let device = devices[0].clone();
     let model = config.model.init(config.seed, &device)?;
     let run = Run {
         config,
@@ -363,6 +392,7 @@ pub fn train<S: SampleSource>(
         val,
         out: out_dir,
         device,
+        devices,
         revision: revision.to_string(),
         history: Vec::new(),
         present_train: None,
@@ -385,7 +415,8 @@ pub fn resume<S: SampleSource>(
     })?;
     let state = checkpoint::read_state(&dir.join(checkpoint::STATE_FILE))?;
     let config = &state.config;
-    let device = config.backend.device()?.autodiff();
+    let devices = autodiff_devices(config)?;
+    let device = devices[0].clone();
     let model = checkpoint::load_weights(&dir, config, &device)?;
     let (phase, start, optim) = match state.phase {
         Phase::Box if state.epochs_done < config.epochs_box => (
@@ -406,6 +437,7 @@ pub fn resume<S: SampleSource>(
         val,
         out: out_dir,
         device,
+        devices,
         revision: state.revision.clone(),
         history: state.history.clone(),
         present_train: None,

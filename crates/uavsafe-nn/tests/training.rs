@@ -187,3 +187,54 @@ fn bad_samples_are_reported_with_their_index() {
         "{err}"
     );
 }
+
+/// Data parallelism over two (CPU) replicas: phase 2's loss is a mean over samples, so splitting
+/// each batch in two and summing the share-weighted gradients takes the steps a single device
+/// takes, up to float summation order; the frozen layers stay frozen on the replicas.
+#[test]
+fn data_parallel_presence_phase_matches_one_device() {
+    let data = SyntheticSource::new(10, 32, 40, 6);
+    let mut cfg = tiny(9);
+    cfg.epochs_box = 0;
+    cfg.epochs_presence = 2;
+    let one = tempfile::tempdir().unwrap();
+    train(&cfg, &data, None, one.path(), "r", &mut quiet).unwrap();
+    cfg.backend.data_parallel = 2;
+    let two = tempfile::tempdir().unwrap();
+    train(&cfg, &data, None, two.path(), "r", &mut quiet).unwrap();
+    let again = tempfile::tempdir().unwrap();
+    train(&cfg, &data, None, again.path(), "r", &mut quiet).unwrap();
+    let (a, b) = (weights(one.path()), weights(two.path()));
+    assert_eq!(
+        b,
+        weights(again.path()),
+        "data-parallel training is not deterministic"
+    );
+    let mut head_moved = 0f32;
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        let scale = x.iter().fold(1e-3f32, |m, v| m.max(v.abs()));
+        let worst = x.iter().zip(y).fold(0f32, |m, (p, q)| m.max((p - q).abs()));
+        assert!(
+            worst <= 1e-3 * scale,
+            "{name}: max diff {worst} (scale {scale})"
+        );
+        if !name.starts_with("presence_head") {
+            assert_eq!(x, y, "{name} changed in phase 2");
+        }
+    }
+    // The presence head moved from its initial weights (the phase trained something).
+    let fresh = cfg
+        .model
+        .init(cfg.seed, &Device::flex())
+        .unwrap()
+        .parameters();
+    for ((name, x), (_, y)) in fresh.iter().zip(&b) {
+        if name.starts_with("presence_head") {
+            head_moved = x
+                .iter()
+                .zip(y)
+                .fold(head_moved, |m, (p, q)| m.max((p - q).abs()));
+        }
+    }
+    assert!(head_moved > 1e-4, "the presence head did not train");
+}

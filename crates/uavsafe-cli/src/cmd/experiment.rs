@@ -27,6 +27,10 @@ pub struct Args {
     /// Compute backend.
     #[arg(long, default_value = "flex")]
     pub backend: crate::cmd::train::Backend,
+    /// Train each run data-parallel over this many devices of --backend (GPUs 0..N-1; burn-train's
+    /// MultiDevice strategy, optimizer on GPU 0).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    pub data_parallel: u16,
     /// Print the plan (datasets, folds, runs, epochs, estimated CPU cost) and exit without
     /// simulating or training anything.
     #[arg(long)]
@@ -94,7 +98,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         data: args.data,
         out: out.clone(),
         revision: crate::revision(),
-        backend: args.backend.config(),
+        backend: uavsafe_nn::BackendConfig {
+            data_parallel: args.data_parallel as usize,
+            ..args.backend.config()
+        },
     };
     let mut runs = None;
     let mut train = TrainBar::new("");

@@ -23,7 +23,11 @@ pub struct Args {
     /// Dataset folder (with dataset.toml) whose frames calibrate the int8 ranges.
     #[arg(long)]
     pub calib: Option<PathBuf>,
-    /// Calibration frames, spread evenly over the dataset.
+    /// Recordings of --calib to take the frames from (comma separated); default: all. Use
+    /// training recordings: frames of the recordings you evaluate on would leak into the model.
+    #[arg(long, value_delimiter = ',', requires = "calib")]
+    pub calib_recordings: Option<Vec<String>>,
+    /// Calibration frames, spread evenly over those recordings.
     #[arg(long, default_value_t = 200)]
     pub calib_frames: usize,
     /// Also write the calibration frames as float32 NHWC .npy (for scripts/onnx_to_tflite.sh).
@@ -69,9 +73,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     });
     let (h, w) = uavsafe_deploy::onnx_io::input_hw(&float_path)?;
     let bar = crate::progress::bar(args.calib_frames as u64, "reading calibration frames");
-    let frames = calibration_frames(calib, h, w, args.calib_frames, &scratch, &mut |done, _| {
-        bar.set_position(done as u64)
-    })
+    let frames = calibration_frames(
+        calib,
+        args.calib_recordings.as_deref(),
+        h,
+        w,
+        args.calib_frames,
+        &scratch,
+        &mut |done, _| bar.set_position(done as u64),
+    )
     .with_context(|| format!("calibration frames from {}", calib.display()))?;
     bar.finish_and_clear();
     if let Some(npy) = &args.calib_npy {
