@@ -7,7 +7,10 @@ B="${UAVSAFE:-target/release/uavsafe}"
 D="${OUT:-/tmp/live_bench}"
 export UAVSAFE_PYTHON="${UAVSAFE_PYTHON:-$HOME/.cache/uavsafe/venv/bin/python}"
 mkdir -p "$D"
-[ -d "$D/data/f-aisles-1" ] || "$B" simulate --out "$D/data" --only f-aisles-1 --duration 2 --seed 1 --no-calibration
+[ -d "$D/data/f-aisles-1" ] || "$B" simulate --out "$D/data" --only f-aisles-1 --duration 2 --seed 1
+# The radar -> image homography from the simulated reflector recording, beside the recording, so
+# that detect draws the radar columns as training did.
+[ -f "$D/data/calibration.toml" ] || "$B" calibrate --recording "$D/data/calibration" --out "$D/data/calibration.toml"
 cat > "$D/full.toml" <<'T'
 epochs_box = 1
 epochs_presence = 1

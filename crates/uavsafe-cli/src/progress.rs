@@ -2,7 +2,7 @@
 
 use std::io::IsTerminal;
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use uavsafe_nn::{Phase, Progress};
 
 /// Whether stderr is a terminal (bars) or not (plain lines).
@@ -30,6 +30,16 @@ pub fn bar(len: u64, msg: impl Into<String>) -> ProgressBar {
 pub struct TrainBar {
     bar: Option<ProgressBar>,
     prefix: String,
+    multi: Option<MultiProgress>,
+}
+
+/// Prints `s` on its own line above the bars of `multi` (plain `eprintln` when not a terminal).
+pub fn line(multi: &MultiProgress, s: &str) {
+    if interactive() {
+        let _ = multi.println(s);
+    } else {
+        eprintln!("{s}");
+    }
 }
 
 impl TrainBar {
@@ -38,6 +48,16 @@ impl TrainBar {
         TrainBar {
             bar: None,
             prefix: prefix.into(),
+            multi: None,
+        }
+    }
+
+    /// As [`TrainBar::new`], its bar one of `multi`'s (several runs training at once).
+    pub fn in_multi(prefix: impl Into<String>, multi: &MultiProgress) -> Self {
+        TrainBar {
+            bar: None,
+            prefix: prefix.into(),
+            multi: Some(multi.clone()),
         }
     }
 
@@ -52,7 +72,14 @@ impl TrainBar {
                 batches,
                 loss,
             } => {
-                let bar = self.bar.get_or_insert_with(|| bar(*batches as u64, ""));
+                let multi = &self.multi;
+                let bar = self.bar.get_or_insert_with(|| {
+                    let b = bar(*batches as u64, "");
+                    match multi {
+                        Some(m) if interactive() => m.add(b),
+                        _ => b,
+                    }
+                });
                 bar.set_length(*batches as u64);
                 bar.set_position(*batch as u64);
                 bar.set_message(format!(
@@ -67,7 +94,7 @@ impl TrainBar {
                 if let Some(b) = self.bar.take() {
                     b.finish_and_clear();
                 }
-                eprintln!(
+                let text = format!(
                     "{} {} epoch {}: train loss {:.5}{}",
                     self.prefix,
                     phase_name(e.phase),
@@ -76,6 +103,10 @@ impl TrainBar {
                     e.val_loss
                         .map_or(String::new(), |v| format!(", val loss {v:.5}"))
                 );
+                match &self.multi {
+                    Some(m) => line(m, &text),
+                    None => eprintln!("{text}"),
+                }
             }
         }
     }

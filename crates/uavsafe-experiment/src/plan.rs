@@ -228,9 +228,9 @@ pub struct PlanEstimate {
     pub cpu_s: BTreeMap<String, f64>,
     /// Estimated total CPU-hours.
     pub cpu_hours: f64,
-    /// Estimated wall-clock hours on 2 unloaded cores: CPU time / 1.7, the speed-up of burn's flex
-    /// backend on 2 cores (an earlier quick run took 15 s wall per box epoch of 2240 frames at
-    /// 65×86, i.e. 150 samples/s, against 90 samples per CPU-second).
+    /// Estimated wall-clock hours on 2 unloaded cores: CPU time / 1.85, the measured CPU/wall
+    /// ratio of the quick preset with one training run per core at once (a single run keeps only
+    /// about 1.3 of 2 cores busy).
     pub wall_hours_2_cores: f64,
 }
 
@@ -412,7 +412,7 @@ impl ExperimentPlan {
             test_forwards: test_fw,
             cpu_s,
             cpu_hours: total / 3600.0,
-            wall_hours_2_cores: total / 3600.0 / 1.7,
+            wall_hours_2_cores: total / 3600.0 / 1.85,
         })
     }
 
@@ -543,7 +543,7 @@ impl ExperimentPlan {
                 seed: 1,
             },
             downscale: 4,
-            epochs_box: 4,
+            epochs_box: 5,
             epochs_presence: 1,
             batch_size: 16,
             learning_rate: 5e-4,

@@ -70,8 +70,13 @@ pub enum Event<'a> {
         /// `true` when the run had finished before and is not redone.
         cached: bool,
     },
-    /// A training step.
-    Train(&'a Progress),
+    /// A training step of run `label` (several runs train at once on the CPU backend).
+    Train {
+        /// MODEL/seed-S/FOLD.
+        label: &'a str,
+        /// The step or epoch.
+        progress: &'a Progress,
+    },
 }
 
 /// Where an experiment runs.
@@ -87,6 +92,8 @@ pub struct Context {
     pub revision: String,
     /// Backend for training and inference.
     pub backend: BackendConfig,
+    /// Training runs at once; `None` = one per core on the CPU backend, one on a GPU.
+    pub jobs: Option<usize>,
 }
 
 /// One run's test predictions under every sensor set.
@@ -170,91 +177,119 @@ pub fn run(
         )));
         let paths =
             |names: &[String]| -> Vec<PathBuf> { names.iter().map(|n| data_dir.join(n)).collect() };
-        let mut datasets: Option<FoldDatasets> = None;
+        // Runs of this fold still to do, in plan order.
+        let mut pending: Vec<PendingRun> = Vec::new();
         for &model in &ctx.plan.models {
             for &seed in &ctx.plan.seeds {
                 let label = format!("{}/seed-{seed}/{}", model.key(), fold.name);
                 let run_dir = out.join("runs").join(&label);
-                let pred_path = run_dir.join("predictions.json");
-                let cached = pred_path.exists();
-                if on_event(Event::Run {
-                    label: label.clone(),
-                    index,
-                    total,
-                    cached,
-                })
-                .is_break()
-                {
-                    return Err(ExperimentError::Stopped);
+                if run_dir.join("predictions.json").exists() {
+                    if on_event(Event::Run {
+                        label: label.clone(),
+                        index,
+                        total,
+                        cached: true,
+                    })
+                    .is_break()
+                    {
+                        return Err(ExperimentError::Stopped);
+                    }
+                } else {
+                    pending.push(PendingRun {
+                        model,
+                        seed,
+                        label,
+                        run_dir,
+                        index,
+                    });
                 }
                 index += 1;
-                if cached {
-                    continue;
-                }
-                if datasets.is_none() {
-                    let _ = on_event(Event::Stage(format!("indexing fold {}", fold.name)));
-                    let clock = Clock::start();
-                    let open = |dirs: &[PathBuf]| {
-                        FrameDataset::new(dirs, spec, calibration.as_ref(), Some(&cache))
-                    };
-                    let mut faulted = Vec::new();
-                    for c in &conditions.ready {
-                        let dirs: Vec<PathBuf> = fold
-                            .test
-                            .iter()
-                            .map(|n| condition_dir(out, &c.key).join(n))
-                            .collect();
-                        faulted.push((c.key.clone(), open(&dirs)?));
-                    }
-                    let d = FoldDatasets {
-                        train: open(&paths(&fold.train))?,
-                        test: open(&paths(&fold.test))?,
-                        conditions: faulted,
-                    };
-                    // Fill the tensor cache now, so that training times are those of training.
-                    let _ = on_event(Event::Stage(format!(
-                        "building the input tensors of fold {} (cached in {})",
-                        fold.name,
-                        cache.dir.display()
-                    )));
-                    for ds in [&d.train, &d.test]
-                        .into_iter()
-                        .chain(d.conditions.iter().map(|(_, ds)| ds))
-                    {
-                        (0..ds.len())
-                            .into_par_iter()
-                            .try_for_each(|i| ds.get(i).map(|_| ()))?;
-                    }
-                    datasets = Some(d);
-                    timing::add(&mut stages, "index_and_tensors", clock.elapsed());
-                }
-                let d = datasets.as_ref().expect("set just above");
-                let config = train_config(ctx, model, seed, &d.train)?;
-                let clock = Clock::start();
-                let model_path =
-                    train_or_resume(&config, &d.train, &run_dir, &ctx.revision, on_event)?;
-                let t = clock.elapsed();
-                timing::add(&mut stages, "train", t);
-                timing::add(&mut stages, &format!("train {}", model.key()), t);
-                let clock = Clock::start();
-                let device = ctx.backend.device()?;
-                let net = uavsafe_nn::load_model(&model_path, &device)?;
-                let mut predictions = predict_sets(&net, &d.test, &ctx.plan.sensor_sets)?;
-                for (key, test) in &d.conditions {
-                    let p = predict_sets(&net, test, &[SensorSet::All])?;
-                    let predictions_all = p.sensors.into_values().next().unwrap_or_default();
-                    predictions.conditions.insert(
-                        key.clone(),
-                        ConditionPredictions {
-                            truths: p.truths,
-                            predictions: predictions_all,
-                        },
-                    );
-                }
-                write_json_atomic(&pred_path, &predictions)?;
-                timing::add(&mut stages, "predict", clock.elapsed());
-                write_timings(out, &stages)?;
             }
+        }
+        if pending.is_empty() {
+            continue;
+        }
+        let _ = on_event(Event::Stage(format!("indexing fold {}", fold.name)));
+        let clock = Clock::start();
+        let open =
+            |dirs: &[PathBuf]| FrameDataset::new(dirs, spec, calibration.as_ref(), Some(&cache));
+        let mut faulted = Vec::new();
+        for c in &conditions.ready {
+            let dirs: Vec<PathBuf> = fold
+                .test
+                .iter()
+                .map(|n| condition_dir(out, &c.key).join(n))
+                .collect();
+            faulted.push((c.key.clone(), open(&dirs)?));
+        }
+        let d = FoldDatasets {
+            train: open(&paths(&fold.train))?,
+            test: open(&paths(&fold.test))?,
+            conditions: faulted,
+        };
+        // Fill the tensor cache now, so that training times are those of training.
+        let _ = on_event(Event::Stage(format!(
+            "building the input tensors of fold {} (cached in {})",
+            fold.name,
+            cache.dir.display()
+        )));
+        for ds in [&d.train, &d.test]
+            .into_iter()
+            .chain(d.conditions.iter().map(|(_, ds)| ds))
+        {
+            (0..ds.len())
+                .into_par_iter()
+                .try_for_each(|i| ds.get(i).map(|_| ()))?;
+        }
+        timing::add(&mut stages, "index_and_tensors", clock.elapsed());
+
+        let mut configs = Vec::with_capacity(pending.len());
+        for r in &pending {
+            configs.push(train_config(ctx, r.model, r.seed, &d.train)?);
+        }
+        let clock = Clock::start();
+        let trained = train_concurrently(ctx, &d.train, &pending, &configs, total, on_event)?;
+        let block = clock.elapsed();
+        timing::add(&mut stages, "train", block);
+        // Per model: the wall time of its runs (they overlap when several train at once), and
+        // the block's CPU time shared out in proportion.
+        let run_walls: f64 = trained.iter().map(|(_, w)| w).sum();
+        for (r, (_, wall)) in pending.iter().zip(&trained) {
+            let share = if run_walls > 0.0 {
+                wall / run_walls
+            } else {
+                0.0
+            };
+            timing::add(
+                &mut stages,
+                &format!("train {}", r.model.key()),
+                StageTime {
+                    wall_s: *wall,
+                    cpu_s: block.cpu_s * share,
+                },
+            );
+        }
+        write_timings(out, &stages)?;
+
+        for (r, (model_path, _)) in pending.iter().zip(&trained) {
+            let clock = Clock::start();
+            let device = ctx.backend.device()?;
+            let net = uavsafe_nn::load_model(model_path, &device)?;
+            let mut predictions = predict_sets(&net, &d.test, &ctx.plan.sensor_sets)?;
+            for (key, test) in &d.conditions {
+                let p = predict_sets(&net, test, &[SensorSet::All])?;
+                let predictions_all = p.sensors.into_values().next().unwrap_or_default();
+                predictions.conditions.insert(
+                    key.clone(),
+                    ConditionPredictions {
+                        truths: p.truths,
+                        predictions: predictions_all,
+                    },
+                );
+            }
+            write_json_atomic(&r.run_dir.join("predictions.json"), &predictions)?;
+            timing::add(&mut stages, "predict", clock.elapsed());
+            write_timings(out, &stages)?;
         }
     }
 
@@ -571,24 +606,157 @@ fn train_config(
     Ok(config)
 }
 
+/// A training run of a fold that has no predictions yet.
+struct PendingRun {
+    model: ModelKind,
+    seed: u64,
+    /// MODEL/seed-S/FOLD.
+    label: String,
+    run_dir: PathBuf,
+    /// Position among all runs of the experiment (0-based).
+    index: usize,
+}
+
+/// What a training worker tells the thread that owns the event callback.
+enum WorkerMessage {
+    Started(usize),
+    Progress(usize, Progress),
+    Finished(usize, Result<(PathBuf, f64), ExperimentError>),
+}
+
+/// How many runs train at once and with how many threads each: on the CPU backend one run per
+/// core (a run of this small network keeps about 1.3 of 2 cores busy, measured), capped by
+/// `Context::jobs` when set; on a GPU one run at a time.
+fn concurrency(ctx: &Context, runs: usize) -> (usize, usize) {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = match (ctx.jobs, ctx.backend.kind) {
+        (Some(j), _) => j.max(1),
+        (None, uavsafe_nn::BackendKind::Flex) => cores,
+        (None, _) => 1,
+    }
+    .min(runs.max(1));
+    (jobs, (cores / jobs).max(1))
+}
+
+/// Trains (or resumes) every pending run, up to [`concurrency`] at a time, each in its own rayon
+/// pool; returns each run's final model folder and training wall time, in `pending` order.
+/// Events reach `on_event` from this thread; a `Break` stops every run after its current epoch
+/// (checkpointed, resumable).
+fn train_concurrently(
+    ctx: &Context,
+    train: &FrameDataset,
+    pending: &[PendingRun],
+    configs: &[TrainConfig],
+    total: usize,
+    on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
+) -> Result<Vec<(PathBuf, f64)>, ExperimentError> {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    use std::sync::mpsc;
+
+    let (jobs, threads) = concurrency(ctx, pending.len());
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let (tx, rx) = mpsc::channel::<WorkerMessage>();
+    let mut results: Vec<Option<Result<(PathBuf, f64), ExperimentError>>> =
+        (0..pending.len()).map(|_| None).collect();
+    std::thread::scope(|scope| -> Result<(), ExperimentError> {
+        for _ in 0..jobs {
+            let tx = tx.clone();
+            let (next, stop) = (&next, &stop);
+            scope.spawn(move || {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build();
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    if i >= pending.len() || stop.load(Ordering::SeqCst) {
+                        break;
+                    }
+                    let _ = tx.send(WorkerMessage::Started(i));
+                    let run = || {
+                        let t = Instant::now();
+                        let mut progress = |p: &Progress| {
+                            let _ = tx.send(WorkerMessage::Progress(i, p.clone()));
+                            if stop.load(Ordering::SeqCst) {
+                                ControlFlow::Break(())
+                            } else {
+                                ControlFlow::Continue(())
+                            }
+                        };
+                        train_or_resume(
+                            &configs[i],
+                            train,
+                            &pending[i].run_dir,
+                            &ctx.revision,
+                            &mut progress,
+                        )
+                        .map(|m| (m, t.elapsed().as_secs_f64()))
+                    };
+                    let r = match &pool {
+                        Ok(pool) => pool.install(run),
+                        Err(e) => Err(ExperimentError::Plan(format!(
+                            "cannot start a training thread pool: {e}"
+                        ))),
+                    };
+                    let _ = tx.send(WorkerMessage::Finished(i, r));
+                }
+            });
+        }
+        drop(tx);
+        for msg in rx {
+            let flow = match msg {
+                WorkerMessage::Started(i) => on_event(Event::Run {
+                    label: pending[i].label.clone(),
+                    index: pending[i].index,
+                    total,
+                    cached: false,
+                }),
+                WorkerMessage::Progress(i, p) => on_event(Event::Train {
+                    label: &pending[i].label,
+                    progress: &p,
+                }),
+                WorkerMessage::Finished(i, r) => {
+                    let failed = r.is_err();
+                    results[i] = Some(r);
+                    if failed {
+                        ControlFlow::Break(())
+                    } else {
+                        ControlFlow::Continue(())
+                    }
+                }
+            };
+            if flow.is_break() {
+                stop.store(true, Ordering::SeqCst);
+            }
+        }
+        Ok(())
+    })?;
+    let mut out = Vec::with_capacity(pending.len());
+    for r in results {
+        match r {
+            Some(Ok(v)) => out.push(v),
+            Some(Err(e)) => return Err(e),
+            None => return Err(ExperimentError::Stopped),
+        }
+    }
+    Ok(out)
+}
+
 /// Trains the run in `dir` (or resumes it) and returns the final model folder.
 fn train_or_resume(
     config: &TrainConfig,
     train: &FrameDataset,
     dir: &Path,
     revision: &str,
-    on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
+    progress: uavsafe_nn::train::ProgressFn<'_>,
 ) -> Result<PathBuf, ExperimentError> {
     let final_dir = dir.join("model");
     if final_dir.join("model.bpk").exists() {
         return Ok(final_dir);
     }
     let source = DatasetSource::new(train);
-    let mut progress = |p: &Progress| on_event(Event::Train(p));
     let report = if checkpoint::latest(dir)?.is_some() {
-        uavsafe_nn::resume(dir, &source, None, &mut progress)?
+        uavsafe_nn::resume(dir, &source, None, progress)?
     } else {
-        uavsafe_nn::train(config, &source, None, dir, revision, &mut progress)?
+        uavsafe_nn::train(config, &source, None, dir, revision, progress)?
     };
     report.model_dir.ok_or(ExperimentError::Stopped)
 }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use uavsafe_experiment::{Context, Event, ExperimentPlan};
 
-use crate::progress::{TrainBar, bar};
+use crate::progress::{TrainBar, bar, line};
 
 /// Arguments of `uavsafe experiment`.
 #[derive(clap::Args)]
@@ -31,6 +31,10 @@ pub struct Args {
     /// MultiDevice strategy, optimizer on GPU 0).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
     pub data_parallel: u16,
+    /// Training runs at once (each with cores / N threads); default: one per core on the CPU
+    /// backend, one on a GPU.
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+    pub jobs: Option<u16>,
     /// Print the plan (datasets, folds, runs, epochs, estimated CPU cost) and exit without
     /// simulating or training anything.
     #[arg(long)]
@@ -102,9 +106,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             data_parallel: args.data_parallel as usize,
             ..args.backend.config()
         },
+        jobs: args.jobs.map(usize::from),
     };
     let mut runs = None;
-    let mut train = TrainBar::new("");
+    let multi = indicatif::MultiProgress::new();
+    let mut train: std::collections::BTreeMap<String, TrainBar> = Default::default();
     let mut on_event = |e: Event<'_>| {
         match e {
             Event::Stage(s) => eprintln!("{s}"),
@@ -115,16 +121,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 total,
                 cached,
             } => {
-                let b = runs.get_or_insert_with(|| bar(total as u64, "training runs"));
+                let b = runs.get_or_insert_with(|| multi.add(bar(total as u64, "training runs")));
                 b.set_position(index as u64);
                 if cached {
-                    eprintln!("[{}/{total}] {label}: done before, kept", index + 1);
+                    line(
+                        &multi,
+                        &format!("[{}/{total}] {label}: done before, kept", index + 1),
+                    );
                 } else {
-                    eprintln!("[{}/{total}] {label}", index + 1);
+                    line(&multi, &format!("[{}/{total}] {label}", index + 1));
                 }
-                train = TrainBar::new(label);
+                train.insert(label.clone(), TrainBar::in_multi(label, &multi));
             }
-            Event::Train(p) => train.update(p),
+            Event::Train { label, progress } => {
+                if let Some(b) = train.get_mut(label) {
+                    b.update(progress);
+                }
+            }
         }
         ControlFlow::Continue(())
     };
