@@ -15,6 +15,9 @@ use crate::projection::RadarProjector;
 /// Number of channels of T.
 pub const CHANNELS: usize = 6;
 
+/// Channel ranges of the three modalities in T: RGB, DVS, radar.
+pub const MODALITY_CHANNELS: [std::ops::Range<usize>; 3] = [0..3, 3..5, 5..6];
+
 /// Resolution of T.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct TensorSpec {

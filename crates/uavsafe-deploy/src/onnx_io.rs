@@ -23,21 +23,12 @@ pub fn read_model(path: &Path) -> Result<ModelProto, DeployError> {
         .map_err(|e| model_err(path, format!("not an ONNX protobuf: {e}")))
 }
 
-/// Encodes `model` into `path` atomically (`path.partial`, then a rename).
+/// Encodes `model` into `path` atomically (a temporary file, then a rename).
 pub fn write_model(model: &ModelProto, path: &Path) -> Result<(), DeployError> {
-    write_atomic(path, &model.encode_to_vec())
-}
-
-/// Writes `bytes` into `path` via `path.partial` and a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DeployError> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        fs::create_dir_all(dir).map_err(|e| DeployError::io(dir, e))?;
-    }
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".partial");
-    let tmp = std::path::PathBuf::from(tmp);
-    fs::write(&tmp, bytes).map_err(|e| DeployError::io(&tmp, e))?;
-    fs::rename(&tmp, path).map_err(|e| DeployError::io(path, e))
+    Ok(uavsafe_experiment::write_atomic(
+        path,
+        &model.encode_to_vec(),
+    )?)
 }
 
 /// Dimension of an ONNX shape: a number, or `None` for a symbolic one.

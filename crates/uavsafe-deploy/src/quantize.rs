@@ -152,7 +152,7 @@ pub fn write_calibration_npy(
             }
         }
     }
-    crate::onnx_io::write_atomic(path, &bytes)
+    Ok(uavsafe_experiment::write_atomic(path, &bytes)?)
 }
 
 /// One quantisable use of a weight.
@@ -298,24 +298,16 @@ pub fn quantize_model(
         let values = f32_values(t).map_err(|m| qerr(format!("{wname}: {m}")))?;
         let (q, scales) = quantize_weight(&values, &t.dims, wu.axis)
             .map_err(|m| qerr(format!("{wname}: {m}")))?;
-        let qn = fresh(&wname, "quantized");
-        let sn = fresh(&wname, "scale");
-        let zn = fresh(&wname, "zero_point");
-        let dq = fresh(&wname, "dequantized");
-        new_inits.push(i8_tensor(&qn, &t.dims, &q));
-        new_inits.push(f32_tensor(&sn, &[scales.len() as i64], &scales));
-        new_inits.push(i8_tensor(
-            &zn,
-            &[scales.len() as i64],
-            &vec![0; scales.len()],
-        ));
-        pre_nodes.push(node(
-            "DequantizeLinear",
-            &fresh(&wname, "DequantizeLinear"),
-            &[&qn, &sn, &zn],
-            &dq,
-            Some(wu.axis as i64),
-        ));
+        let dq = dequantized_constant(
+            &fresh,
+            &mut new_inits,
+            &mut pre_nodes,
+            &wname,
+            &t.dims,
+            Ints::I8(&q),
+            &scales,
+            wu.axis as i64,
+        );
         weight_scales.insert(wname.clone(), scales.clone());
         report.weight_scales.push((wname.clone(), scales));
         replaced.insert(wname.clone(), dq.clone());
@@ -347,24 +339,16 @@ pub fn quantize_model(
             .zip(&scales)
             .map(|(v, s)| if *s > 0.0 { (v / s).round() as i32 } else { 0 })
             .collect();
-        let qn = fresh(bname, "quantized");
-        let sn = fresh(bname, "scale");
-        let zn = fresh(bname, "zero_point");
-        let dq = fresh(bname, "dequantized");
-        new_inits.push(i32_tensor(&qn, &t.dims, &q));
-        new_inits.push(f32_tensor(&sn, &[scales.len() as i64], &scales));
-        new_inits.push(i32_tensor(
-            &zn,
-            &[scales.len() as i64],
-            &vec![0; scales.len()],
-        ));
-        pre_nodes.push(node(
-            "DequantizeLinear",
-            &fresh(bname, "DequantizeLinear"),
-            &[&qn, &sn, &zn],
-            &dq,
-            Some(0),
-        ));
+        let dq = dequantized_constant(
+            &fresh,
+            &mut new_inits,
+            &mut pre_nodes,
+            bname,
+            &t.dims,
+            Ints::I32(&q),
+            &scales,
+            0,
+        );
         retired.insert(bname.clone());
         g.node[*ni].input[2] = dq;
     }
@@ -528,6 +512,56 @@ fn calibrate(
         progress(k + 1, calib.len());
     }
     Ok(ranges)
+}
+
+/// Quantised integer values of a constant.
+enum Ints<'a> {
+    /// int8 (weights).
+    I8(&'a [i8]),
+    /// int32 (Conv biases).
+    I32(&'a [i32]),
+}
+
+/// Adds the constant `base` as `q` (shape `dims`) behind a `DequantizeLinear` with per-channel
+/// `scales` along `axis` and zero points 0: its three initialisers go to `inits`, the node to
+/// `nodes`; returns the name of the dequantised value.
+#[allow(clippy::too_many_arguments)]
+fn dequantized_constant(
+    fresh: &dyn Fn(&str, &str) -> String,
+    inits: &mut Vec<TensorProto>,
+    nodes: &mut Vec<NodeProto>,
+    base: &str,
+    dims: &[i64],
+    q: Ints<'_>,
+    scales: &[f32],
+    axis: i64,
+) -> String {
+    let (qn, sn, zn, dq) = (
+        fresh(base, "quantized"),
+        fresh(base, "scale"),
+        fresh(base, "zero_point"),
+        fresh(base, "dequantized"),
+    );
+    let channels = [scales.len() as i64];
+    match q {
+        Ints::I8(v) => {
+            inits.push(i8_tensor(&qn, dims, v));
+            inits.push(i8_tensor(&zn, &channels, &vec![0; scales.len()]));
+        }
+        Ints::I32(v) => {
+            inits.push(i32_tensor(&qn, dims, v));
+            inits.push(i32_tensor(&zn, &channels, &vec![0; scales.len()]));
+        }
+    }
+    inits.push(f32_tensor(&sn, &channels, scales));
+    nodes.push(node(
+        "DequantizeLinear",
+        &fresh(base, "DequantizeLinear"),
+        &[&qn, &sn, &zn],
+        &dq,
+        Some(axis),
+    ));
+    dq
 }
 
 fn node(op: &str, name: &str, inputs: &[&str], output: &str, axis: Option<i64>) -> NodeProto {

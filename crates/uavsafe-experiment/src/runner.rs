@@ -295,8 +295,7 @@ pub fn run(
 
     let _ = on_event(Event::Stage("aggregating".into()));
     let clock = Clock::start();
-    let mut results = aggregate(ctx, &folds, &conditions.ready, 0.0)?;
-    results.prior_peak_f1 = Some(prior_baseline(ctx, &data_dir, &folds)?);
+    let mut results = aggregate(ctx, &data_dir, &folds, &conditions.ready)?;
     results.sample_frames = sample_frames(ctx, &data_dir, &folds)?;
     results.notes = notes(ctx, &data_dir, calibration.as_ref());
     results.notes.extend(conditions.notes.iter().cloned());
@@ -840,13 +839,15 @@ fn read_predictions(path: &Path) -> Result<RunPredictions, ExperimentError> {
 }
 
 /// Peak F1 / AP per (model, sensors, seed), pooled over folds, then mean ± std over seeds.
+/// Also the prior baseline ([`prior_baseline`]) on the test labels of the predictions.
 fn aggregate(
     ctx: &Context,
+    data: &Path,
     folds: &[Fold],
     conditions: &[TestCondition],
-    wall_s: f64,
 ) -> Result<Results, ExperimentError> {
     let mut runs = Vec::new();
+    let mut fold_truths: Option<Vec<Vec<uavsafe_eval::Truth>>> = None;
     for &model in &ctx.plan.models {
         for &seed in &ctx.plan.seeds {
             let preds: Vec<RunPredictions> = folds
@@ -862,6 +863,9 @@ fn aggregate(
                     read_predictions(&p)
                 })
                 .collect::<Result<_, _>>()?;
+            if fold_truths.is_none() {
+                fold_truths = Some(preds.iter().map(|p| p.truths.clone()).collect());
+            }
             for &set in &ctx.plan.sensor_sets {
                 let data: Vec<FoldData<'_>> = folds
                     .iter()
@@ -897,18 +901,24 @@ fn aggregate(
             }
         }
     }
-    Ok(Results::from_runs(wall_s, runs)?)
+    // The caller sets the wall time once the report is done.
+    let mut results = Results::from_runs(0.0, runs)?;
+    if let Some(truths) = fold_truths {
+        results.prior_peak_f1 = Some(prior_baseline(data, folds, &truths)?);
+    }
+    Ok(results)
 }
 
 /// Pooled peak F1 of the prior baseline: every test frame called present with the mean box of the
 /// fold's training frames (what a detector that ignores its input can reach; the floor the trained
 /// models must clear).
-fn prior_baseline(ctx: &Context, data: &Path, folds: &[Fold]) -> Result<f64, ExperimentError> {
-    let (Some(model), Some(seed)) = (ctx.plan.models.first(), ctx.plan.seeds.first()) else {
-        return Ok(0.0);
-    };
+fn prior_baseline(
+    data: &Path,
+    folds: &[Fold],
+    truths: &[Vec<uavsafe_eval::Truth>],
+) -> Result<f64, ExperimentError> {
     let mut fold_preds = Vec::with_capacity(folds.len());
-    for f in folds {
+    for (f, t) in folds.iter().zip(truths) {
         let (mut sum, mut n) = ([0f64; 4], 0usize);
         for name in &f.train {
             for l in Recording::open(&data.join(name))?.labels() {
@@ -921,27 +931,19 @@ fn prior_baseline(ctx: &Context, data: &Path, folds: &[Fold]) -> Result<f64, Exp
             }
         }
         let mean = sum.map(|s| (s / n.max(1) as f64) as f32);
-        let p = read_predictions(
-            &ctx.out
-                .join("runs")
-                .join(model.key())
-                .join(format!("seed-{seed}"))
-                .join(&f.name)
-                .join("predictions.json"),
-        )?;
-        let preds = vec![
+        fold_preds.push(vec![
             uavsafe_eval::Prediction {
                 score: 1.0,
                 bbox: mean
             };
-            p.truths.len()
-        ];
-        fold_preds.push((preds, p.truths));
+            t.len()
+        ]);
     }
     let data: Vec<FoldData<'_>> = folds
         .iter()
         .zip(&fold_preds)
-        .map(|(f, (p, t))| FoldData {
+        .zip(truths)
+        .map(|((f, p), t)| FoldData {
             name: &f.name,
             predictions: p,
             truths: t,
@@ -1067,8 +1069,9 @@ fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), Experim
     write_atomic(path, &text)
 }
 
-/// Writes `bytes` to `path.tmp`, then renames it over `path`.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
+/// Writes `bytes` to `path.tmp`, then renames it over `path` (creating its folder), so a killed
+/// process never leaves a half-written `path`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
     if let Some(dir) = path.parent() {
         fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
     }

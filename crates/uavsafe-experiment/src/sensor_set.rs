@@ -68,8 +68,11 @@ impl SensorSet {
 
     /// Zeroes the failed modalities of a CHW tensor with 6 channels of `plane` values each.
     pub fn apply(self, tensor: &mut [f32], plane: usize) {
-        const CHANNELS: [std::ops::Range<usize>; 3] = [0..3, 3..5, 5..6];
-        for (works, channels) in self.working().into_iter().zip(CHANNELS) {
+        for (works, channels) in self
+            .working()
+            .into_iter()
+            .zip(uavsafe_data::tensor::MODALITY_CHANNELS)
+        {
             if !works {
                 tensor[channels.start * plane..channels.end * plane].fill(0.0);
             }

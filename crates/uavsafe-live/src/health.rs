@@ -134,7 +134,10 @@ impl Zeroing {
     pub fn apply(&self, tensor: &mut [f32], height: usize, width: usize, downscale: usize) {
         let plane = height * width;
         let s = downscale.max(1);
-        for (on, range) in [(self.rgb, 0..3), (self.dvs, 3..5), (self.radar, 5..6)] {
+        for (on, range) in [self.rgb, self.dvs, self.radar]
+            .into_iter()
+            .zip(uavsafe_data::tensor::MODALITY_CHANNELS)
+        {
             if on {
                 tensor[range.start * plane..range.end * plane].fill(0.0);
             }

@@ -54,14 +54,20 @@ impl BackendConfig {
         self.device_at(self.gpu)
     }
 
-    /// The devices of a data-parallel run, main device first: `data_parallel` of them
-    /// (an error if that is 0).
-    pub fn devices(&self) -> Result<Vec<Device>> {
+    /// Checks the options (`data_parallel` ≥ 1).
+    pub fn validate(&self) -> Result<()> {
         if self.data_parallel == 0 {
             return Err(NnError::Config(
                 "backend.data_parallel must be at least 1".into(),
             ));
         }
+        Ok(())
+    }
+
+    /// The devices of a data-parallel run, main device first: `data_parallel` of them
+    /// (an error if that is 0).
+    pub fn devices(&self) -> Result<Vec<Device>> {
+        self.validate()?;
         (self.gpu..self.gpu + self.data_parallel)
             .map(|i| self.device_at(i))
             .collect()

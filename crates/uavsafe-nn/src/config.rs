@@ -143,11 +143,7 @@ impl TrainConfig {
                 self.adam_epsilon
             )));
         }
-        if self.backend.data_parallel == 0 {
-            return Err(NnError::Config(
-                "backend.data_parallel must be at least 1".into(),
-            ));
-        }
+        self.backend.validate()?;
         self.curriculum.validate()
     }
 }

@@ -29,23 +29,44 @@ pub fn shard_sizes(n: usize, n_devices: usize) -> Vec<usize> {
         .collect()
 }
 
-/// One data-parallel step: the batch-weighted loss value and the summed gradients on
-/// `devices[0]`. `buf` is the `[N, 6, H, W]` input of `samples` (after modality dropout);
-/// `loss` is the per-shard loss (a mean over the shard's samples).
-pub(crate) fn sharded_gradients<F>(
+/// Loss value and gradients of `samples` (input `buf`) on `device`, the loss scaled by `weight`.
+fn local_gradients<F>(
     model: &Model,
-    devices: &[Device],
-    buf: &[f32],
+    device: &Device,
+    buf: Vec<f32>,
     samples: &[TrainSample],
     (h, w): (usize, usize),
+    loss: &F,
+    weight: f32,
+) -> Result<(f64, GradientsParams)>
+where
+    F: Fn(&Model, Tensor<4>, &[TrainSample]) -> Tensor<1>,
+{
+    let x = input_tensor(buf, samples.len(), h, w, device);
+    let l = loss(model, x, samples).mul_scalar(weight);
+    let value = crate::train::scalar(l.clone())?;
+    Ok((value, GradientsParams::from_grads(l.backward(), model)))
+}
+
+/// One training step's loss value (batch-weighted) and gradients on `devices[0]`. `buf` is the
+/// `[N, 6, H, W]` input of `samples` (after modality dropout); `loss` is the per-shard loss (a
+/// mean over the shard's samples). With one device this is the plain single-device step.
+pub(crate) fn gradients<F>(
+    model: &Model,
+    devices: &[Device],
+    buf: Vec<f32>,
+    samples: &[TrainSample],
+    hw: (usize, usize),
     loss: &F,
 ) -> Result<(f64, GradientsParams)>
 where
     F: Fn(&Model, Tensor<4>, &[TrainSample]) -> Tensor<1> + Sync,
 {
-    let main = devices
-        .first()
-        .ok_or_else(|| NnError::Config("data-parallel step without devices".into()))?;
+    let main = match devices {
+        [] => return Err(NnError::Config("training step without devices".into())),
+        [only] => return local_gradients(model, only, buf, samples, hw, loss, 1.0),
+        [main, ..] => main,
+    };
     let n = samples.len();
     let per = buf.len() / n.max(1);
     let sizes = shard_sizes(n, devices.len());
@@ -55,7 +76,7 @@ where
         let end = start + size;
         jobs.push((
             model.clone().fork(device),
-            device.clone(),
+            device,
             buf[start * per..end * per].to_vec(),
             &samples[start..end],
             *size as f32 / n as f32,
@@ -68,12 +89,16 @@ where
                 .into_iter()
                 .map(|(replica, device, shard, shard_samples, weight)| {
                     s.spawn(move || {
-                        let x = input_tensor(shard, shard_samples.len(), h, w, &device);
-                        let l = loss(&replica, x, shard_samples).mul_scalar(weight);
-                        let value = crate::train::scalar(l.clone())?;
-                        let grads = GradientsParams::from_grads(l.backward(), &replica)
-                            .to_device(main, &replica);
-                        Ok((value, grads))
+                        let (value, grads) = local_gradients(
+                            &replica,
+                            device,
+                            shard,
+                            shard_samples,
+                            hw,
+                            loss,
+                            weight,
+                        )?;
+                        Ok((value, grads.to_device(main, &replica)))
                     })
                 })
                 .collect();
@@ -178,17 +203,17 @@ mod tests {
             presence_cross_entropy(m.presence_head.forward(m.features(x)), &present)
         };
         let buf = stack(&samples);
-        let (v1, g1) = sharded_gradients(
+        let (v1, g1) = gradients(
             &model,
             std::slice::from_ref(&device),
-            &buf,
+            buf.clone(),
             &samples,
             (h, w),
             &loss,
         )
         .unwrap();
         let devices = vec![device.clone(), device.clone()];
-        let (v2, g2) = sharded_gradients(&model, &devices, &buf, &samples, (h, w), &loss).unwrap();
+        let (v2, g2) = gradients(&model, &devices, buf, &samples, (h, w), &loss).unwrap();
         assert!((v1 - v2).abs() <= 1e-5 * v1.abs().max(1.0), "{v1} vs {v2}");
         let (a, b) = (flat(&model, &g1), flat(&model, &g2));
         assert_eq!(a.len(), b.len());

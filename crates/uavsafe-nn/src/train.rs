@@ -18,7 +18,7 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{AdamConfig, ModuleOptimizer};
 use burn::tensor::activation::sigmoid;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::SeedableRng;
@@ -139,8 +139,7 @@ struct Run<'a, S: SampleSource> {
     train: &'a S,
     val: Option<&'a S>,
     out: &'a Path,
-    device: Device,
-    /// Every device of a data-parallel run (`device` first); one entry otherwise.
+    /// The training devices, main device first (several for data-parallel training).
     devices: Vec<Device>,
     revision: String,
     history: Vec<EpochLoss>,
@@ -189,7 +188,7 @@ impl<S: SampleSource> Run<'_, S> {
         if idx.is_empty() {
             return Ok(None);
         }
-        let plain = self.device.clone().without_autodiff();
+        let plain = self.devices[0].clone().without_autodiff();
         let m = model.valid();
         let (h, w) = (self.config.model.height, self.config.model.width);
         let (mut sum, mut n) = (0.0, 0usize);
@@ -259,21 +258,14 @@ impl<S: SampleSource> Run<'_, S> {
                         Phase::Box => box_loss,
                         Phase::Presence => presence_loss,
                     };
-                    let (value, grads) = if self.devices.len() > 1 {
-                        data_parallel::sharded_gradients(
-                            &model,
-                            &self.devices,
-                            &buf,
-                            &samples,
-                            (h, w),
-                            &loss_fn,
-                        )?
-                    } else {
-                        let x = input_tensor(buf, samples.len(), h, w, &self.device);
-                        let loss = loss_fn(&model, x, &samples);
-                        let value = scalar(loss.clone())?;
-                        (value, GradientsParams::from_grads(loss.backward(), &model))
-                    };
+                    let (value, grads) = data_parallel::gradients(
+                        &model,
+                        &self.devices,
+                        buf,
+                        &samples,
+                        (h, w),
+                        &loss_fn,
+                    )?;
                     model = optim.step(cfg.learning_rate, model, grads);
                     steps += 1;
                     sum += value * samples.len() as f64;
@@ -384,14 +376,12 @@ pub fn train<S: SampleSource>(
     let cpath = out_dir.join("config.toml");
     fs::write(&cpath, config.to_toml()).map_err(|e| NnError::io(&cpath, e))?;
     let devices = autodiff_devices(config)?;
-    let device = devices[0].clone();
-    let model = config.model.init(config.seed, &device)?;
+    let model = config.model.init(config.seed, &devices[0])?;
     let run = Run {
         config,
         train,
         val,
         out: out_dir,
-        device,
         devices,
         revision: revision.to_string(),
         history: Vec::new(),
@@ -416,8 +406,7 @@ pub fn resume<S: SampleSource>(
     let state = checkpoint::read_state(&dir.join(checkpoint::STATE_FILE))?;
     let config = &state.config;
     let devices = autodiff_devices(config)?;
-    let device = devices[0].clone();
-    let model = checkpoint::load_weights(&dir, config, &device)?;
+    let model = checkpoint::load_weights(&dir, config, &devices[0])?;
     let (phase, start, optim) = match state.phase {
         Phase::Box if state.epochs_done < config.epochs_box => (
             Phase::Box,
@@ -436,7 +425,6 @@ pub fn resume<S: SampleSource>(
         train,
         val,
         out: out_dir,
-        device,
         devices,
         revision: state.revision.clone(),
         history: state.history.clone(),

@@ -38,6 +38,14 @@ pub struct Args {
     pub scratch: Option<PathBuf>,
 }
 
+fn batch_kind(r: &uavsafe_deploy::export::ExportReport) -> &'static str {
+    if r.dynamic_batch {
+        "dynamic"
+    } else {
+        "fixed 1"
+    }
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     if !args.int8 {
@@ -45,11 +53,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!(
             "wrote {} ({} batch; {} nodes)",
             args.out.display(),
-            if r.dynamic_batch {
-                "dynamic"
-            } else {
-                "fixed 1"
-            },
+            batch_kind(&r),
             r.op_counts.iter().map(|(_, n)| n).sum::<usize>()
         );
         if let Some(why) = r.dynamic_error {
@@ -104,11 +108,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         q.quantized_weights,
         q.quantized_activations,
         frames.len(),
-        if r.dynamic_batch {
-            "dynamic"
-        } else {
-            "fixed 1"
-        }
+        batch_kind(&r)
     );
     Ok(())
 }

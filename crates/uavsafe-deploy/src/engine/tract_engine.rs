@@ -124,7 +124,7 @@ impl Engine for TractEngine {
         check_input(input, batch, self.dims)?;
         match self.fixed_batch {
             // A file exported for one batch size runs larger batches sample by sample.
-            Some(n) if n != batch && n == 1 => {
+            Some(1) if batch != 1 => {
                 let per = input.len() / batch;
                 let mut all = EngineOutput {
                     boxes: Vec::with_capacity(batch),
