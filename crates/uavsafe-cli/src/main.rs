@@ -1,6 +1,7 @@
 //! `uavsafe`: the command line over the uavsafe library crates (thin: parsing, progress, messages).
 
 mod cmd;
+mod dashboard;
 mod progress;
 
 use clap::{Parser, Subcommand};

@@ -492,7 +492,7 @@ impl ExperimentPlan {
         }
     }
 
-    /// The README's main job: ≤ 30 minutes on 2 cores from a fresh machine (measured 18 min 09 s
+    /// The README's main job: ≤ 30 minutes on 2 cores from a fresh machine (measured 17 min 04 s
     /// on 2 unloaded cores with the release build, training two runs at once; the margin is for a
     /// user's slower machine). The budget is spent where it buys the most learning per CPU-minute;
     /// none of these choices was tuned on the test acquisition:
@@ -647,7 +647,7 @@ mod tests {
         );
         assert_eq!(e.runs, 15);
         // The README promises 30 minutes on 2 cores; the plan aims at 24 by its own cost model
-        // (measured: 18 min 09 s).
+        // (measured: 17 min 04 s).
         assert!(e.wall_hours_2_cores * 60.0 <= 24.0, "{}", e.to_text());
         let d = p.deviations().join("\n");
         assert!(

@@ -625,7 +625,8 @@ enum WorkerMessage {
 
 /// How many runs train at once and with how many threads each: on the CPU backend one run per
 /// core (a run of this small network keeps about 1.3 of 2 cores busy, measured), capped by
-/// `Context::jobs` when set; on a GPU one run at a time.
+/// `Context::jobs` when set; on a GPU, or on LibTorch (which has its own thread pool over all
+/// cores), one run at a time.
 fn concurrency(ctx: &Context, runs: usize) -> (usize, usize) {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = match (ctx.jobs, ctx.backend.kind) {

@@ -10,11 +10,12 @@ use serde::{Deserialize, Serialize};
 use crate::error::{NnError, Result};
 
 /// Which burn backend runs the model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// The default is the fastest CPU backend compiled in: `tch` in a build with that feature (it
+/// trains this network about twice as fast as flex, measured in README.md), `flex` otherwise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum BackendKind {
     /// burn's flex CPU backend (rayon threads; `RAYON_NUM_THREADS` caps them).
-    #[default]
     Flex,
     /// burn's wgpu backend on Vulkan.
     Wgpu,
@@ -38,10 +39,23 @@ pub struct BackendConfig {
     pub data_parallel: usize,
 }
 
+/// [`BackendKind::default`]'s name, for command-line defaults.
+pub const DEFAULT_BACKEND: &str = if cfg!(feature = "tch") { "tch" } else { "flex" };
+
+impl Default for BackendKind {
+    fn default() -> Self {
+        if cfg!(feature = "tch") {
+            BackendKind::Tch
+        } else {
+            BackendKind::Flex
+        }
+    }
+}
+
 impl Default for BackendConfig {
     fn default() -> Self {
         BackendConfig {
-            kind: BackendKind::Flex,
+            kind: BackendKind::default(),
             gpu: 0,
             data_parallel: 1,
         }

@@ -8,6 +8,7 @@ use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
 use rand_chacha::ChaCha8Rng;
 
+use crate::gemm_conv::conv2d;
 use crate::init;
 
 /// Channel counts of one Fire module, in torchvision's order.
@@ -78,9 +79,9 @@ impl Fire {
 
     /// `[N, inplanes, H, W]` → `[N, expand1x1 + expand3x3, H, W]`.
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let s = relu(self.squeeze.forward(x));
-        let a = relu(self.expand1x1.forward(s.clone()));
-        let b = relu(self.expand3x3.forward(s));
+        let s = relu(conv2d(&self.squeeze, x));
+        let a = relu(conv2d(&self.expand1x1, s.clone()));
+        let b = relu(conv2d(&self.expand3x3, s));
         Tensor::cat(vec![a, b], 1)
     }
 }

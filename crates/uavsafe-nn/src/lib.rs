@@ -13,6 +13,7 @@ pub mod data_parallel;
 pub mod dropout;
 pub mod error;
 pub mod fire;
+pub mod gemm_conv;
 pub mod heads;
 pub mod highway;
 mod init;
@@ -23,7 +24,7 @@ pub mod squeezenet;
 pub mod synthetic;
 pub mod train;
 
-pub use backend::{BackendConfig, BackendKind};
+pub use backend::{BackendConfig, BackendKind, DEFAULT_BACKEND};
 pub use bench::{BenchResult, bench_train};
 pub use checkpoint::{EpochLoss, TrainState, load_model, load_model_with_state};
 pub use config::{Phase, TrainConfig};

@@ -11,6 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::fire::{Fire, FireSpec, conv};
+use crate::gemm_conv::conv2d;
 
 /// Which SqueezeNet layout (Iandola et al. 2016; torchvision `squeezenet1_0` / `squeezenet1_1`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -178,7 +179,7 @@ impl SqueezeNet {
     /// The backbone with the highway's maps `taps[level]` (each at that level's resolution,
     /// `extra` channels) concatenated at the entry of each level and to the final output.
     pub fn forward_fused(&self, x: Tensor<4>, taps: Option<&[Tensor<4>; LEVELS]>) -> Tensor<4> {
-        let mut x = relu(self.conv1.forward(x));
+        let mut x = relu(conv2d(&self.conv1, x));
         let mut fires = self.fires.iter();
         for level in 0..LEVELS {
             x = self.pool.forward(x);

@@ -27,8 +27,8 @@ pub enum What {
         /// Timed steps (after one warm-up step).
         #[arg(long, default_value_t = 5)]
         steps: usize,
-        /// Compute backend.
-        #[arg(long, default_value = "flex")]
+        /// Compute backend (default: tch in a build with that feature, else flex).
+        #[arg(long, default_value = uavsafe_nn::DEFAULT_BACKEND)]
         backend: crate::cmd::train::Backend,
         /// Print one JSON object (`backend`, `batch`, `height`, `width`, `steps`, `samples_per_s`,
         /// `threads`, `forward_s`, `backward_s`, `optimizer_s`, `peak_rss_mb`).

@@ -32,8 +32,8 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
-    /// Compute backend.
-    #[arg(long, default_value = "flex")]
+    /// Compute backend (default: tch in a build with that feature, else flex).
+    #[arg(long, default_value = uavsafe_nn::DEFAULT_BACKEND)]
     pub backend: crate::cmd::train::Backend,
 }
 

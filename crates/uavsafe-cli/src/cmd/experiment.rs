@@ -24,8 +24,8 @@ pub struct Args {
     /// Override the preset's training seeds (comma separated).
     #[arg(long, value_delimiter = ',')]
     pub seeds: Option<Vec<u64>>,
-    /// Compute backend.
-    #[arg(long, default_value = "flex")]
+    /// Compute backend (default: tch in a build with that feature, else flex).
+    #[arg(long, default_value = uavsafe_nn::DEFAULT_BACKEND)]
     pub backend: crate::cmd::train::Backend,
     /// Train each run data-parallel over this many devices of --backend (GPUs 0..N-1; burn-train's
     /// MultiDevice strategy, optimizer on GPU 0).

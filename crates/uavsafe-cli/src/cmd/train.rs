@@ -1,5 +1,6 @@
 //! `uavsafe train`: train one model from a config file on recordings of a dataset.
 
+use std::io::IsTerminal;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 
@@ -10,7 +11,14 @@ use uavsafe_data::tensor::TensorSpec;
 use uavsafe_experiment::DatasetSource;
 use uavsafe_nn::{BackendConfig, BackendKind, TrainConfig};
 
+use crate::dashboard::Dashboard;
 use crate::progress::TrainBar;
+
+/// How training progress is shown.
+enum Display {
+    Plain(TrainBar),
+    Dashboard(Box<Dashboard>),
+}
 
 /// Compute backend on the command line.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -59,6 +67,10 @@ pub struct Args {
     /// Continue the run in --out from its latest checkpoint.
     #[arg(long)]
     pub resume: bool,
+    /// Plain progress (a bar and one line per epoch) instead of burn's training dashboard,
+    /// which is shown when stdout is a terminal.
+    #[arg(long)]
+    pub plain: bool,
 }
 
 /// Runs the subcommand.
@@ -113,13 +125,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         names.len()
     );
     let source = DatasetSource::new(&ds);
-    let mut bar = TrainBar::new("");
-    let mut progress = |p: &uavsafe_nn::Progress| {
-        bar.update(p);
-        ControlFlow::Continue(())
+    let mut display = if !args.plain && std::io::stdout().is_terminal() {
+        Display::Dashboard(Box::new(Dashboard::new()))
+    } else {
+        Display::Plain(TrainBar::new(""))
+    };
+    let mut progress = |p: &uavsafe_nn::Progress| match &mut display {
+        Display::Plain(bar) => {
+            bar.update(p);
+            ControlFlow::Continue(())
+        }
+        Display::Dashboard(d) => {
+            if d.update(p) {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        }
     };
     let report = if args.resume {
-        uavsafe_nn::resume(&args.out, &source, None, &mut progress)?
+        uavsafe_nn::resume(&args.out, &source, None, &mut progress)
     } else {
         uavsafe_nn::train(
             &config,
@@ -128,8 +153,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             &args.out,
             &crate::revision(),
             &mut progress,
-        )?
+        )
     };
+    if let Display::Dashboard(d) = display {
+        d.close();
+    }
+    let report = report?;
     match report.model_dir {
         Some(m) => eprintln!("final model in {}", m.display()),
         None => eprintln!("stopped; resume with --resume"),

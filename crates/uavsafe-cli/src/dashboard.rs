@@ -1,0 +1,150 @@
+//! burn's terminal training dashboard (burn-train's TUI renderer) fed from our training loop.
+
+use std::sync::Arc;
+
+use burn_train::Interrupter;
+use burn_train::logger::TrainingProgressLogger;
+use burn_train::metric::{
+    MetricAttributes, MetricDefinition, MetricEntry, MetricId, NumericAttributes, NumericEntry,
+    SerializedEntry,
+};
+use burn_train::renderer::tui::TuiMetricsRendererWrapper;
+use burn_train::renderer::{MetricState, MetricsRenderer, MetricsRendererTraining};
+use uavsafe_nn::{Phase, Progress};
+
+/// The dashboard of one training run: a loss plot per phase, epoch and batch progress, and burn's
+/// `q` menu, whose "stop" ends the run after the current epoch (checkpointed, resumable).
+pub struct Dashboard {
+    renderer: TuiMetricsRendererWrapper,
+    interrupter: Interrupter,
+    current: Option<(Phase, usize)>,
+    epoch_sum: f64,
+    epoch_batches: usize,
+    /// Plain lines kept for the terminal once the dashboard has closed.
+    log: Vec<String>,
+}
+
+impl Dashboard {
+    /// Takes over the terminal (alternate screen) until dropped.
+    pub fn new() -> Self {
+        let interrupter = Interrupter::new();
+        let mut renderer = TuiMetricsRendererWrapper::new(interrupter.clone(), None);
+        for phase in [Phase::Box, Phase::Presence] {
+            renderer.register_metric(MetricDefinition {
+                metric_id: metric_id(phase),
+                name: Arc::new(metric_name(phase).to_string()),
+                description: Some(
+                    match phase {
+                        Phase::Box => "berHu box loss over present frames (phase 1)",
+                        Phase::Presence => "presence cross-entropy (phase 2)",
+                    }
+                    .to_string(),
+                ),
+                attributes: MetricAttributes::Numeric(NumericAttributes {
+                    unit: None,
+                    higher_is_better: false,
+                }),
+            });
+        }
+        Dashboard {
+            renderer,
+            interrupter,
+            current: None,
+            epoch_sum: 0.0,
+            epoch_batches: 0,
+            log: Vec::new(),
+        }
+    }
+
+    /// Takes one training event; returns whether the user asked (`q`, stop) to end the run.
+    pub fn update(&mut self, p: &Progress) -> bool {
+        match p {
+            Progress::Batch {
+                phase,
+                epoch,
+                epochs,
+                batch,
+                batches,
+                loss,
+            } => {
+                if self.current.map(|(ph, _)| ph) != Some(*phase) {
+                    self.renderer
+                        .start(*epochs, *epoch, Some(*batches), Some(phase_label(*phase)));
+                }
+                if self.current != Some((*phase, *epoch)) {
+                    self.current = Some((*phase, *epoch));
+                    self.renderer.update_epoch(*epoch);
+                    self.renderer.start_split("train", *batches);
+                    self.epoch_sum = 0.0;
+                    self.epoch_batches = 0;
+                }
+                self.epoch_sum += loss;
+                self.epoch_batches += 1;
+                let mean = self.epoch_sum / self.epoch_batches as f64;
+                self.renderer.update_split(*batch);
+                self.renderer.update_train(MetricState::Numeric(
+                    MetricEntry::new(
+                        metric_id(*phase),
+                        SerializedEntry::new(
+                            format!("epoch {mean:.5} - batch {loss:.5}"),
+                            loss.to_string(),
+                        ),
+                    ),
+                    Some(NumericEntry::Value(*loss)),
+                ));
+            }
+            Progress::Epoch(e) => {
+                self.renderer.end_split();
+                if let Some(v) = e.val_loss {
+                    let v = f64::from(v);
+                    self.renderer.start_split("valid", 1);
+                    self.renderer.update_split(1);
+                    self.renderer.update_valid(MetricState::Numeric(
+                        MetricEntry::new(
+                            metric_id(e.phase),
+                            SerializedEntry::new(format!("epoch {v:.5}"), v.to_string()),
+                        ),
+                        Some(NumericEntry::Final(v)),
+                    ));
+                    self.renderer.end_split();
+                }
+                self.log.push(format!(
+                    "{} epoch {}: train loss {:.5}{}",
+                    phase_label(e.phase),
+                    e.epoch + 1,
+                    e.train_loss,
+                    e.val_loss
+                        .map_or(String::new(), |v| format!(", val loss {v:.5}"))
+                ));
+            }
+        }
+        self.interrupter.should_stop()
+    }
+
+    /// Closes the dashboard, gives the terminal back, and prints one line per finished epoch.
+    pub fn close(self) {
+        let Dashboard { renderer, log, .. } = self;
+        drop(renderer);
+        for l in log {
+            eprintln!("{l}");
+        }
+    }
+}
+
+fn metric_id(phase: Phase) -> MetricId {
+    MetricId::new(Arc::new(metric_name(phase).to_string()))
+}
+
+fn metric_name(phase: Phase) -> &'static str {
+    match phase {
+        Phase::Box => "Box loss (berHu)",
+        Phase::Presence => "Presence loss (CE)",
+    }
+}
+
+fn phase_label(phase: Phase) -> &'static str {
+    match phase {
+        Phase::Box => "phase 1: box",
+        Phase::Presence => "phase 2: presence",
+    }
+}
