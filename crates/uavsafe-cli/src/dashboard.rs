@@ -1,5 +1,6 @@
 //! burn's terminal training dashboard (burn-train's TUI renderer) fed from our training loop.
 
+use std::ops::ControlFlow;
 use std::sync::Arc;
 
 use burn_train::Interrupter;
@@ -11,6 +12,8 @@ use burn_train::metric::{
 use burn_train::renderer::tui::TuiMetricsRendererWrapper;
 use burn_train::renderer::{MetricState, MetricsRenderer, MetricsRendererTraining};
 use uavsafe_nn::{Phase, Progress};
+
+use crate::progress::epoch_line;
 
 /// The dashboard of one training run: a loss plot per phase, epoch and batch progress, and burn's
 /// `q` menu, whose "stop" ends the run after the current epoch (checkpointed, resumable).
@@ -56,8 +59,8 @@ impl Dashboard {
         }
     }
 
-    /// Takes one training event; returns whether the user asked (`q`, stop) to end the run.
-    pub fn update(&mut self, p: &Progress) -> bool {
+    /// Takes one training event; `Break` once the user asked (`q`, stop) to end the run.
+    pub fn update(&mut self, p: &Progress) -> ControlFlow<()> {
         match p {
             Progress::Batch {
                 phase,
@@ -108,17 +111,14 @@ impl Dashboard {
                     ));
                     self.renderer.end_split();
                 }
-                self.log.push(format!(
-                    "{} epoch {}: train loss {:.5}{}",
-                    phase_label(e.phase),
-                    e.epoch + 1,
-                    e.train_loss,
-                    e.val_loss
-                        .map_or(String::new(), |v| format!(", val loss {v:.5}"))
-                ));
+                self.log.push(epoch_line(e));
             }
         }
-        self.interrupter.should_stop()
+        if self.interrupter.should_stop() {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
     }
 
     /// Closes the dashboard, gives the terminal back, and prints one line per finished epoch.

@@ -3,7 +3,7 @@
 use std::io::IsTerminal;
 
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
-use uavsafe_nn::{Phase, Progress};
+use uavsafe_nn::{EpochLoss, Phase, Progress};
 
 /// Whether stderr is a terminal (bars) or not (plain lines).
 pub fn interactive() -> bool {
@@ -94,15 +94,7 @@ impl TrainBar {
                 if let Some(b) = self.bar.take() {
                     b.finish_and_clear();
                 }
-                let text = format!(
-                    "{} {} epoch {}: train loss {:.5}{}",
-                    self.prefix,
-                    phase_name(e.phase),
-                    e.epoch + 1,
-                    e.train_loss,
-                    e.val_loss
-                        .map_or(String::new(), |v| format!(", val loss {v:.5}"))
-                );
+                let text = format!("{} {}", self.prefix, epoch_line(e));
                 match &self.multi {
                     Some(m) => line(m, &text),
                     None => eprintln!("{text}"),
@@ -110,6 +102,18 @@ impl TrainBar {
             }
         }
     }
+}
+
+/// `box epoch 3: train loss 0.12345[, val loss 0.23456]`, the line printed for a finished epoch.
+pub fn epoch_line(e: &EpochLoss) -> String {
+    format!(
+        "{} epoch {}: train loss {:.5}{}",
+        phase_name(e.phase),
+        e.epoch + 1,
+        e.train_loss,
+        e.val_loss
+            .map_or(String::new(), |v| format!(", val loss {v:.5}"))
+    )
 }
 
 fn phase_name(p: Phase) -> &'static str {

@@ -40,15 +40,11 @@ pub struct BackendConfig {
 }
 
 /// [`BackendKind::default`]'s name, for command-line defaults.
-pub const DEFAULT_BACKEND: &str = if cfg!(feature = "tch") { "tch" } else { "flex" };
+pub const DEFAULT_BACKEND: &str = BackendKind::DEFAULT.name();
 
 impl Default for BackendKind {
     fn default() -> Self {
-        if cfg!(feature = "tch") {
-            BackendKind::Tch
-        } else {
-            BackendKind::Flex
-        }
+        BackendKind::DEFAULT
     }
 }
 
@@ -108,8 +104,15 @@ impl BackendConfig {
 }
 
 impl BackendKind {
+    /// [`BackendKind::default`].
+    pub const DEFAULT: BackendKind = if cfg!(feature = "tch") {
+        BackendKind::Tch
+    } else {
+        BackendKind::Flex
+    };
+
     /// Lower-case name, as in the config file.
-    pub fn name(self) -> &'static str {
+    pub const fn name(self) -> &'static str {
         match self {
             BackendKind::Flex => "flex",
             BackendKind::Wgpu => "wgpu",

@@ -14,39 +14,44 @@
 use burn::nn::PaddingConfig2d;
 use burn::nn::conv::Conv2d;
 use burn::tensor::ops::PadMode;
-use burn::tensor::{Device, Tensor};
+use burn::tensor::{Device, Tensor, s};
 
-/// `conv.forward(x)`, as a matrix product when training and where that was measured to be faster
-/// (batch 16, 6×260×346, 2 threads): 1×1 stride-1 convolutions (Fire squeeze and expand1×1, the
-/// heads' reduce) and strided ones (the stem) on every backend; 3×3 stride-1 ones (Fire
-/// expand3×3) everywhere but on flex, where nine slices and a concatenation cost more than they
-/// save (7.5 against 7.8 samples/s; on tch 13.9 against 12.9).
+/// `conv.forward(x)`, as a matrix product where [`takes_matmul_path`] says so.
 pub fn conv2d(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
-    let weight = conv.weight.val();
-    let padding = match conv.padding {
+    match explicit_padding(conv) {
+        Some(padding) if takes_matmul_path(conv, &x.device()) => matmul_conv(
+            x,
+            conv.weight.val(),
+            conv.bias.as_ref().map(|b| b.val()),
+            conv.stride,
+            padding,
+        ),
+        _ => conv.forward(x),
+    }
+}
+
+/// Whether [`conv2d`] writes `conv` as a matrix product on `device`: only while its weight is
+/// tracked by autodiff (training), for groups 1, dilation 1 and explicit padding, and where that
+/// was measured to be faster (batch 16, 6×260×346, 2 threads): 1×1 stride-1 convolutions (Fire
+/// squeeze and expand1×1, the heads' reduce) and strided ones (the stem) on every backend; 3×3
+/// stride-1 ones (Fire expand3×3) everywhere but on flex, where nine slices and a concatenation
+/// cost more than they save (7.5 against 7.8 samples/s; on tch 13.9 against 12.9).
+pub fn takes_matmul_path(conv: &Conv2d, device: &Device) -> bool {
+    let pointwise = conv.kernel_size == [1, 1] && conv.stride == [1, 1];
+    let strided = conv.stride != [1, 1];
+    explicit_padding(conv).is_some()
+        && conv.weight.val().is_require_grad()
+        && conv.groups == 1
+        && conv.dilation == [1, 1]
+        && (pointwise || strided || device.clone().without_autodiff() != Device::flex())
+}
+
+/// `[top, left, bottom, right]`; `None` for `Same`, which depends on the input size.
+fn explicit_padding(conv: &Conv2d) -> Option<[usize; 4]> {
+    match conv.padding {
         PaddingConfig2d::Valid => Some([0; 4]),
         PaddingConfig2d::Explicit(top, left, bottom, right) => Some([top, left, bottom, right]),
         PaddingConfig2d::Same => None,
-    };
-    let pointwise = conv.kernel_size == [1, 1] && conv.stride == [1, 1];
-    let strided = conv.stride != [1, 1];
-    let flex = x.device().without_autodiff() == Device::flex();
-    match padding {
-        Some(p)
-            if weight.is_require_grad()
-                && conv.groups == 1
-                && conv.dilation == [1, 1]
-                && (pointwise || strided || !flex) =>
-        {
-            matmul_conv(
-                x,
-                weight,
-                conv.bias.as_ref().map(|b| b.val()),
-                conv.stride,
-                p,
-            )
-        }
-        _ => conv.forward(x),
     }
 }
 
@@ -77,18 +82,8 @@ pub fn matmul_conv(
             for j in 0..kw {
                 let rows = i..i + stride[0] * (ho - 1) + 1;
                 let columns = j..j + stride[1] * (wo - 1) + 1;
-                let tap = x.clone().slice([0..n, 0..c, rows, columns]);
-                let tap = if stride == [1, 1] {
-                    tap
-                } else {
-                    tap.slice([
-                        burn::tensor::s![..],
-                        burn::tensor::s![..],
-                        burn::tensor::s![..;stride[0] as isize],
-                        burn::tensor::s![..;stride[1] as isize],
-                    ])
-                };
-                taps.push(tap);
+                let (sh, sw) = (stride[0] as isize, stride[1] as isize);
+                taps.push(x.clone().slice(s![.., .., rows; sh, columns; sw]));
             }
         }
         // Rows ordered (i, j, channel), matching the permuted weight below.
@@ -110,28 +105,43 @@ mod tests {
 
     use super::*;
 
-    /// The matrix-product form is the same function as burn's convolution, values and gradients.
-    fn check(kernel: usize, stride: usize, padding: usize, channels: [usize; 2], hw: [usize; 2]) {
-        let device = Device::default();
-        let conv = Conv2dConfig::new(channels, [kernel, kernel])
+    fn layer(
+        kernel: usize,
+        stride: usize,
+        padding: usize,
+        channels: [usize; 2],
+        device: &Device,
+    ) -> Conv2d {
+        Conv2dConfig::new(channels, [kernel, kernel])
             .with_stride([stride, stride])
             .with_padding(PaddingConfig2d::Explicit(
                 padding, padding, padding, padding,
             ))
-            .init(&device);
+            .init(device)
+    }
+
+    /// [`matmul_conv`] with `conv`'s parameters.
+    fn as_matmul(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
+        matmul_conv(
+            x,
+            conv.weight.val(),
+            conv.bias.as_ref().map(|b| b.val()),
+            conv.stride,
+            explicit_padding(conv).unwrap(),
+        )
+    }
+
+    /// The matrix-product form gives the values of burn's convolution.
+    fn check(kernel: usize, stride: usize, padding: usize, channels: [usize; 2], hw: [usize; 2]) {
+        let device = Device::default();
+        let conv = layer(kernel, stride, padding, channels, &device);
         let x = Tensor::<4>::random(
             [2, channels[0], hw[0], hw[1]],
             Distribution::Normal(0.0, 1.0),
             &device,
         );
         let reference = conv.forward(x.clone());
-        let ours = matmul_conv(
-            x,
-            conv.weight.val(),
-            conv.bias.as_ref().map(|b| b.val()),
-            [stride, stride],
-            [padding; 4],
-        );
+        let ours = as_matmul(&conv, x);
         assert_eq!(reference.dims(), ours.dims());
         ours.into_data()
             .assert_approx_eq::<f32>(&reference.into_data(), Tolerance::absolute(1e-4));
@@ -157,18 +167,12 @@ mod tests {
         check(7, 2, 0, [3, 4], [17, 20]);
     }
 
-    /// Gradients with respect to input, weight and bias equal those of burn's convolution; and
-    /// [`conv2d`] takes the matrix-product path for trainable weights.
+    /// Gradients with respect to input, weight and bias equal those of burn's convolution.
     #[test]
     fn gradients_match_burns_convolution() {
         let device = Device::flex().autodiff();
         for (kernel, stride, padding) in [(1, 1, 0), (3, 1, 1), (3, 2, 0)] {
-            let conv = Conv2dConfig::new([3, 5], [kernel, kernel])
-                .with_stride([stride, stride])
-                .with_padding(PaddingConfig2d::Explicit(
-                    padding, padding, padding, padding,
-                ))
-                .init(&device);
+            let conv = layer(kernel, stride, padding, [3, 5], &device);
             let x = Tensor::<4>::random([2, 3, 9, 11], Distribution::Normal(0.0, 1.0), &device);
             let grads = |y: Tensor<4>, x: &Tensor<4>| {
                 // A loss whose gradient differs per output element.
@@ -193,24 +197,42 @@ mod tests {
             let xa = x.clone().require_grad();
             let reference = grads(conv.forward(xa.clone()), &xa);
             let xb = x.require_grad();
-            let y = matmul_conv(
-                xb.clone(),
-                conv.weight.val(),
-                conv.bias.as_ref().map(|b| b.val()),
-                [stride, stride],
-                [padding; 4],
-            );
-            let ours = grads(y, &xb);
-            let xc = Tensor::<4>::random([2, 3, 9, 11], Distribution::Normal(0.0, 1.0), &device);
-            assert!(conv.weight.val().is_require_grad());
-            conv2d(&conv, xc.clone())
-                .into_data()
-                .assert_approx_eq::<f32>(&conv.forward(xc).into_data(), Tolerance::absolute(1e-4));
+            let ours = grads(as_matmul(&conv, xb.clone()), &xb);
             for (a, b) in reference.into_iter().zip(ours) {
                 let scale = a.clone().abs().max().into_scalar::<f32>().max(1.0);
                 b.into_data()
                     .assert_approx_eq::<f32>(&a.into_data(), Tolerance::absolute(1e-4 * scale));
             }
         }
+    }
+
+    /// The path is taken for trainable weights only (never in inference or export), for 1×1 and
+    /// strided layers, and for 3×3 stride-1 layers except on flex.
+    #[test]
+    fn matmul_path_only_while_training_and_where_measured_faster() {
+        let train = Device::flex().autodiff();
+        let infer = Device::flex();
+        for (kernel, stride, padding, on_flex) in [
+            (1, 1, 0, true),
+            (3, 2, 0, true),
+            (7, 2, 0, true),
+            (3, 1, 1, false),
+        ] {
+            let trainable = layer(kernel, stride, padding, [3, 5], &train);
+            assert_eq!(
+                takes_matmul_path(&trainable, &train),
+                on_flex,
+                "{kernel}×{kernel}/{stride}"
+            );
+            let frozen = layer(kernel, stride, padding, [3, 5], &infer);
+            assert!(
+                !takes_matmul_path(&frozen, &infer),
+                "{kernel}×{kernel}/{stride} in inference"
+            );
+        }
+        let same = Conv2dConfig::new([3, 5], [1, 1])
+            .with_padding(PaddingConfig2d::Same)
+            .init(&train);
+        assert!(!takes_matmul_path(&same, &train));
     }
 }

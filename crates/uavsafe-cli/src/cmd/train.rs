@@ -135,13 +135,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             bar.update(p);
             ControlFlow::Continue(())
         }
-        Display::Dashboard(d) => {
-            if d.update(p) {
-                ControlFlow::Break(())
-            } else {
-                ControlFlow::Continue(())
-            }
-        }
+        Display::Dashboard(d) => d.update(p),
     };
     let report = if args.resume {
         uavsafe_nn::resume(&args.out, &source, None, &mut progress)
