@@ -2,6 +2,7 @@
 
 mod cmd;
 mod dashboard;
+mod malloc;
 mod progress;
 
 use clap::{Parser, Subcommand};
@@ -46,6 +47,7 @@ pub fn revision() -> String {
 }
 
 fn main() -> anyhow::Result<()> {
+    malloc::keep_freed_memory();
     let cli = Cli::parse();
     match cli.command {
         Command::Simulate(a) => cmd::simulate::run(a),

@@ -492,9 +492,9 @@ impl ExperimentPlan {
         }
     }
 
-    /// The README's main job: ≤ 30 minutes on 2 cores from a fresh machine (measured 17 min 04 s
-    /// on 2 unloaded cores with the release build, training two runs at once; the margin is for a
-    /// user's slower machine). The budget is spent where it buys the most learning per CPU-minute;
+    /// The README's main job: ≤ 30 minutes on 2 cores from a fresh machine (measured 11 min 13 s
+    /// on tch and 17 min 04 s on flex on an earlier machine, release builds, training two runs at
+    /// once; the margin is for a user's slower machine). The budget is spent where it buys the most learning per CPU-minute;
     /// none of these choices was tuned on the test acquisition:
     /// - Data: 15 acquisitions × 5 s rather than 12 × 6 s. Consecutive 30 FPS frames are
     ///   near-duplicates, so the 6th second of a scene teaches less than a new scene; for the same
@@ -647,7 +647,7 @@ mod tests {
         );
         assert_eq!(e.runs, 15);
         // The README promises 30 minutes on 2 cores; the plan aims at 24 by its own cost model
-        // (measured: 17 min 04 s).
+        // (measured: 11 min 13 s on tch, 17 min 04 s on flex).
         assert!(e.wall_hours_2_cores * 60.0 <= 24.0, "{}", e.to_text());
         let d = p.deviations().join("\n");
         assert!(

@@ -623,15 +623,17 @@ enum WorkerMessage {
     Finished(usize, Result<(PathBuf, f64), ExperimentError>),
 }
 
-/// How many runs train at once and with how many threads each: on the CPU backend one run per
-/// core (a run of this small network keeps about 1.3 of 2 cores busy, measured), capped by
-/// `Context::jobs` when set; on a GPU, or on LibTorch (which has its own thread pool over all
-/// cores), one run at a time.
+/// How many runs train at once and with how many threads each: on the CPU backends one run per
+/// core, capped by `Context::jobs` when set; on a GPU one run at a time. A run of this small
+/// network keeps about 1.3 of 2 cores busy on flex; on tch two one-thread runs trained 317
+/// samples/s together where one two-thread run trained 276 (`uavsafe bench train --batch 16
+/// --height 65 --width 86`, 2 cores).
 fn concurrency(ctx: &Context, runs: usize) -> (usize, usize) {
+    use uavsafe_nn::BackendKind;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = match (ctx.jobs, ctx.backend.kind) {
         (Some(j), _) => j.max(1),
-        (None, uavsafe_nn::BackendKind::Flex) => cores,
+        (None, BackendKind::Flex | BackendKind::Tch) => cores,
         (None, _) => 1,
     }
     .min(runs.max(1));
@@ -665,6 +667,9 @@ fn train_concurrently(
             let (next, stop) = (&next, &stop);
             scope.spawn(move || {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build();
+                if ctx.backend.kind == uavsafe_nn::BackendKind::Tch {
+                    uavsafe_nn::set_libtorch_threads(threads);
+                }
                 loop {
                     let i = next.fetch_add(1, Ordering::SeqCst);
                     if i >= pending.len() || stop.load(Ordering::SeqCst) {

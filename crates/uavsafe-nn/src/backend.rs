@@ -1,8 +1,8 @@
 //! Backend selection. Model code is backend-free (burn 0.22 tensors take their backend from the
 //! `Device`); this picks the device: `flex` (pure-Rust CPU, always built), `wgpu` (Vulkan, cargo
 //! feature `wgpu`), `cuda` (cargo feature `cuda`, needs the CUDA toolkit; not built in CI) or
-//! `tch` (cargo feature `tch`: burn's LibTorch backend on the libtorch of a pip-installed PyTorch;
-//! not built in CI).
+//! `tch` (cargo feature `tch`: burn's LibTorch backend on the libtorch of a pip-installed PyTorch,
+//! the default of the README's setup).
 
 use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
@@ -101,6 +101,16 @@ impl BackendConfig {
             other => Err(NnError::Backend(other.name().into())),
         }
     }
+}
+
+/// Sets how many threads libtorch uses for the operations the calling thread runs: its OpenMP
+/// thread count belongs to the calling thread, so each training thread sets its own. Does nothing
+/// in a build without the `tch` feature (flex takes its threads from the rayon pool it runs in).
+pub fn set_libtorch_threads(threads: usize) {
+    #[cfg(feature = "tch")]
+    tch::set_num_threads(threads.clamp(1, i32::MAX as usize) as i32);
+    #[cfg(not(feature = "tch"))]
+    let _ = threads;
 }
 
 impl BackendKind {

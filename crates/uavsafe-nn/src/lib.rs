@@ -24,7 +24,7 @@ pub mod squeezenet;
 pub mod synthetic;
 pub mod train;
 
-pub use backend::{BackendConfig, BackendKind, DEFAULT_BACKEND};
+pub use backend::{BackendConfig, BackendKind, DEFAULT_BACKEND, set_libtorch_threads};
 pub use bench::{BenchResult, bench_train};
 pub use checkpoint::{EpochLoss, TrainState, load_model, load_model_with_state};
 pub use config::{Phase, TrainConfig};
