@@ -151,6 +151,7 @@ impl TrainConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::backend::BackendKind;
     use crate::dropout::DropoutSchedule;
 
     #[test]
@@ -161,6 +162,11 @@ mod tests {
             cfg,
             TrainConfig {
                 seed: cfg.seed,
+                // The example names flex, whichever backend is this build's default.
+                backend: BackendConfig {
+                    kind: BackendKind::Flex,
+                    ..BackendConfig::default()
+                },
                 ..TrainConfig::paper(ModelConfig::paper())
             }
         );

@@ -245,6 +245,14 @@ impl<S: SampleSource> Run<'_, S> {
             let schedule = cfg.curriculum.schedule(phase == Phase::Presence, epochs);
             for epoch in start_epoch..epochs {
                 let mut order = self.indices(phase)?;
+                if order.is_empty() {
+                    return Err(NnError::Config(match phase {
+                        Phase::Box => "the box phase has no training sample with a person in it \
+                                       (set epochs_box = 0 to train the presence head alone)"
+                            .into(),
+                        Phase::Presence => "the training set is empty".into(),
+                    }));
+                }
                 order.shuffle(&mut epoch_rng(cfg.seed, phase, epoch, ORDER_STREAM));
                 let mut drop_rng = epoch_rng(cfg.seed, phase, epoch, DROPOUT_STREAM);
                 let p = schedule.probabilities(epoch);

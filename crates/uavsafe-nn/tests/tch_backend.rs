@@ -8,7 +8,7 @@ use std::ops::ControlFlow;
 use uavsafe_nn::burn::tensor::Device;
 use uavsafe_nn::{
     BackendKind, Curriculum, ModelConfig, Progress, SqueezeNetVersion, SyntheticSource,
-    TrainConfig, Variant, heads::HeadConfig, load_model, predict, train,
+    TrainConfig, Variant, VecSource, heads::HeadConfig, load_model, predict, train,
 };
 
 fn tiny(kind: BackendKind) -> TrainConfig {
@@ -67,7 +67,23 @@ fn same_weights_give_the_same_predictions_as_flex() {
 /// runs agree exactly.
 #[test]
 fn training_takes_the_steps_flex_takes_and_is_deterministic() {
-    let data = SyntheticSource::new(8, 32, 40, 13);
+    // 6 frames with a person and 2 without, so that both phases have something to learn.
+    let with = |p_present, seed| SyntheticSource {
+        p_present,
+        ..SyntheticSource::new(8, 32, 40, seed)
+    };
+    let (some, none) = (with(1.0, 13), with(0.0, 14));
+    let data = VecSource(
+        (0..8)
+            .map(|i| {
+                if i < 6 {
+                    some.sample(i)
+                } else {
+                    none.sample(i)
+                }
+            })
+            .collect(),
+    );
     let dirs: Vec<_> = (0..3).map(|_| tempfile::tempdir().unwrap()).collect();
     train(
         &tiny(BackendKind::Flex),

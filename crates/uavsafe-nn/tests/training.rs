@@ -238,3 +238,18 @@ fn data_parallel_presence_phase_matches_one_device() {
     }
     assert!(head_moved > 1e-4, "the presence head did not train");
 }
+
+/// A box phase over frames that never show a person has nothing to learn from: a clear error before
+/// any step, not an epoch whose mean loss is NaN (which no checkpoint could store).
+#[test]
+fn a_box_phase_without_a_person_is_a_clear_error() {
+    let data = SyntheticSource {
+        p_present: 0.0,
+        ..SyntheticSource::new(6, 32, 40, 8)
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let err = train(&tiny(1), &data, None, dir.path(), "r", &mut quiet)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("no training sample with a person"), "{err}");
+}
