@@ -47,7 +47,8 @@ pub fn revision() -> String {
 }
 
 fn main() -> anyhow::Result<()> {
-    malloc::keep_freed_memory();
+    // Without it the binary runs on glibc's defaults, only slower.
+    let _ = malloc::keep_freed_memory();
     let cli = Cli::parse();
     match cli.command {
         Command::Simulate(a) => cmd::simulate::run(a),

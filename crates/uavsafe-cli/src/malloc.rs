@@ -10,9 +10,8 @@
 //! resident memory. The same holds for libtorch's allocations under `tch`, which go through glibc
 //! too. The trade: memory freed after a peak stays with the process until it exits.
 
-/// Environment variables through which a user sets glibc's allocator policy themselves; when any is
-/// set, [`keep_freed_memory`] leaves the policy alone.
-pub const USER_SETTINGS: [&str; 5] = [
+/// Environment variables through which a user sets glibc's allocator policy themselves.
+const USER_SETTINGS: [&str; 5] = [
     "GLIBC_TUNABLES",
     "MALLOC_ARENA_MAX",
     "MALLOC_MMAP_MAX_",
@@ -23,11 +22,16 @@ pub const USER_SETTINGS: [&str; 5] = [
 /// Turns off glibc's per-block `mmap` and heap trimming for this process, unless the user set an
 /// allocator policy in the environment. All threads share the main arena: a thread's own arena
 /// (heaps of at most 64 MiB) maps any larger block regardless of the mmap setting, and the
-/// experiment runner trains in threads of its own. Call it first in `main`. Does nothing off glibc.
-pub fn keep_freed_memory() {
-    if !USER_SETTINGS.iter().any(|k| std::env::var_os(k).is_some()) {
-        set_policy();
-    }
+/// experiment runner trains in threads of its own. Call it first in `main`. Returns whether it set
+/// the policy (not where the user set one, nor off glibc).
+pub fn keep_freed_memory() -> bool {
+    !user_set_policy() && set_policy()
+}
+
+/// Whether the environment sets glibc's allocator policy (any of [`USER_SETTINGS`], even empty);
+/// then [`keep_freed_memory`] leaves it alone.
+pub fn user_set_policy() -> bool {
+    USER_SETTINGS.iter().any(|k| std::env::var_os(k).is_some())
 }
 
 #[cfg(all(target_os = "linux", target_env = "gnu"))]

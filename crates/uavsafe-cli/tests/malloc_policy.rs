@@ -23,13 +23,11 @@ fn mapped_bytes_with_a_64_mib_block() -> usize {
 fn main() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
-        for k in malloc::USER_SETTINGS {
-            if std::env::var_os(k).is_some() {
-                println!("skipped: {k} is set, so the policy stands aside");
-                return;
-            }
+        if malloc::user_set_policy() {
+            println!("skipped: the environment sets the allocator, so the policy stands aside");
+            return;
         }
-        malloc::keep_freed_memory();
+        assert!(malloc::keep_freed_memory(), "mallopt refused the policy");
         let main = mapped_bytes_with_a_64_mib_block();
         assert!(main < 64 << 20, "main thread: {main} bytes mapped");
         let other = std::thread::spawn(mapped_bytes_with_a_64_mib_block)

@@ -3,40 +3,20 @@
 //! crate's tests run on tch too in such a build, since it is then the default backend.
 #![cfg(feature = "tch")]
 
-use std::ops::ControlFlow;
+mod common;
 
+use common::{assert_each_tensor_close, quiet};
 use uavsafe_nn::burn::tensor::Device;
 use uavsafe_nn::{
-    BackendKind, Curriculum, ModelConfig, Progress, SqueezeNetVersion, SyntheticSource,
-    TrainConfig, Variant, VecSource, heads::HeadConfig, load_model, predict, train,
+    BackendKind, SyntheticSource, TrainConfig, VecSource, load_model, predict, train,
 };
 
+/// [`common::tiny`] with one epoch per phase, on `kind`.
 fn tiny(kind: BackendKind) -> TrainConfig {
-    let mut cfg = TrainConfig {
-        model: ModelConfig {
-            variant: Variant::CrossFusion,
-            squeezenet: SqueezeNetVersion::V1_1,
-            height: 32,
-            width: 40,
-            head: HeadConfig {
-                reduce_channels: 8,
-                hidden: 16,
-            },
-        },
-        epochs_box: 1,
-        epochs_presence: 1,
-        batch_size: 4,
-        learning_rate: 1e-3,
-        seed: 11,
-        curriculum: Curriculum::Saul,
-        ..TrainConfig::paper(ModelConfig::paper())
-    };
+    let mut cfg = common::tiny(11);
+    cfg.epochs_box = 1;
     cfg.backend.kind = kind;
     cfg
-}
-
-fn quiet(_: &Progress) -> ControlFlow<()> {
-    ControlFlow::Continue(())
 }
 
 #[test]
@@ -115,14 +95,9 @@ fn training_takes_the_steps_flex_takes_and_is_deterministic() {
         .init(11, &Device::flex())
         .unwrap()
         .parameters();
+    assert_each_tensor_close(&w[0], &w[1], 1e-3);
     let mut moved = 0f32;
-    for (((name, f), (_, t)), (_, init)) in w[0].iter().zip(&w[1]).zip(&fresh) {
-        let scale = f.iter().fold(1e-3f32, |m, v| m.max(v.abs()));
-        let worst = f.iter().zip(t).fold(0f32, |m, (p, q)| m.max((p - q).abs()));
-        assert!(
-            worst <= 1e-3 * scale,
-            "{name}: max diff {worst} (scale {scale})"
-        );
+    for ((_, f), (_, init)) in w[0].iter().zip(&fresh) {
         moved = f
             .iter()
             .zip(init)

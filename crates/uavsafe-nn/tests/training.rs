@@ -3,38 +3,14 @@
 use std::ops::ControlFlow;
 use std::path::Path;
 
+mod common;
+
+use common::{assert_each_tensor_close, quiet, tiny};
 use uavsafe_nn::burn::tensor::Device;
 use uavsafe_nn::{
-    Curriculum, ModelConfig, Phase, Progress, SqueezeNetVersion, SyntheticSource, TrainConfig,
-    Variant, VecSource, heads::HeadConfig, load_model, load_model_with_state, predict, resume,
-    train,
+    Phase, Progress, SyntheticSource, VecSource, load_model, load_model_with_state, predict,
+    resume, train,
 };
-
-fn tiny(seed: u64) -> TrainConfig {
-    TrainConfig {
-        model: ModelConfig {
-            variant: Variant::CrossFusion,
-            squeezenet: SqueezeNetVersion::V1_1,
-            height: 32,
-            width: 40,
-            head: HeadConfig {
-                reduce_channels: 8,
-                hidden: 16,
-            },
-        },
-        epochs_box: 2,
-        epochs_presence: 1,
-        batch_size: 4,
-        learning_rate: 1e-3,
-        seed,
-        curriculum: Curriculum::Saul,
-        ..TrainConfig::paper(ModelConfig::paper())
-    }
-}
-
-fn quiet(_: &Progress) -> ControlFlow<()> {
-    ControlFlow::Continue(())
-}
 
 fn weights(dir: &Path) -> Vec<(String, Vec<f32>)> {
     load_model(dir, &Device::flex()).unwrap().parameters()
@@ -211,13 +187,8 @@ fn data_parallel_presence_phase_matches_one_device() {
         "data-parallel training is not deterministic"
     );
     let mut head_moved = 0f32;
+    assert_each_tensor_close(&a, &b, 1e-3);
     for ((name, x), (_, y)) in a.iter().zip(&b) {
-        let scale = x.iter().fold(1e-3f32, |m, v| m.max(v.abs()));
-        let worst = x.iter().zip(y).fold(0f32, |m, (p, q)| m.max((p - q).abs()));
-        assert!(
-            worst <= 1e-3 * scale,
-            "{name}: max diff {worst} (scale {scale})"
-        );
         if !name.starts_with("presence_head") {
             assert_eq!(x, y, "{name} changed in phase 2");
         }
