@@ -48,6 +48,23 @@ impl Dashboard {
                     higher_is_better: false,
                 }),
             });
+            renderer.register_metric(MetricDefinition {
+                metric_id: selection_id(phase),
+                name: Arc::new(selection_name(phase).to_string()),
+                description: Some(
+                    match phase {
+                        Phase::Box => {
+                            "validation person frames boxed at IoU >= 0.5 (picks the box epoch)"
+                        }
+                        Phase::Presence => "validation peak F1 at IoU 0.5 (picks the presence epoch)",
+                    }
+                    .to_string(),
+                ),
+                attributes: MetricAttributes::Numeric(NumericAttributes {
+                    unit: None,
+                    higher_is_better: true,
+                }),
+            });
         }
         Dashboard {
             renderer,
@@ -98,17 +115,26 @@ impl Dashboard {
             }
             Progress::Epoch(e) => {
                 self.renderer.end_split();
-                if let Some(v) = e.val_loss {
-                    let v = f64::from(v);
+                if e.val_loss.is_some() {
                     self.renderer.start_split("valid", 1);
                     self.renderer.update_split(1);
-                    self.renderer.update_valid(MetricState::Numeric(
-                        MetricEntry::new(
-                            metric_id(e.phase),
-                            SerializedEntry::new(format!("epoch {v:.5}"), v.to_string()),
-                        ),
-                        Some(NumericEntry::Final(v)),
-                    ));
+                    let selection = match e.phase {
+                        Phase::Box => e.val_box_hits,
+                        Phase::Presence => e.val_peak_f1,
+                    };
+                    for (id, v) in [
+                        (metric_id(e.phase), e.val_loss),
+                        (selection_id(e.phase), selection),
+                    ] {
+                        let Some(v) = v.map(f64::from) else { continue };
+                        self.renderer.update_valid(MetricState::Numeric(
+                            MetricEntry::new(
+                                id,
+                                SerializedEntry::new(format!("epoch {v:.5}"), v.to_string()),
+                            ),
+                            Some(NumericEntry::Final(v)),
+                        ));
+                    }
                     self.renderer.end_split();
                 }
                 self.log.push(epoch_line(e));
@@ -133,6 +159,17 @@ impl Dashboard {
 
 fn metric_id(phase: Phase) -> MetricId {
     MetricId::new(Arc::new(metric_name(phase).to_string()))
+}
+
+fn selection_id(phase: Phase) -> MetricId {
+    MetricId::new(Arc::new(selection_name(phase).to_string()))
+}
+
+fn selection_name(phase: Phase) -> &'static str {
+    match phase {
+        Phase::Box => "Val boxed (IoU >= 0.5)",
+        Phase::Presence => "Val peak F1",
+    }
 }
 
 fn metric_name(phase: Phase) -> &'static str {

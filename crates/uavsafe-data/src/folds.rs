@@ -27,8 +27,86 @@ pub struct Fold {
     pub name: String,
     /// Training recordings.
     pub train: Vec<String>,
+    /// Validation recordings: taken out of the training acquisitions, never trained on, used to
+    /// pick epochs and recipes (the test recordings are only read to report).
+    #[serde(default)]
+    pub validation: Vec<String>,
     /// Test recordings.
     pub test: Vec<String>,
+}
+
+impl Fold {
+    /// Moves `count` of the training recordings to `validation`: acquisitions like the test ones
+    /// first (fly, challenging background, one per test set in turn), then one per other set in
+    /// turn, each set's in natural name order, so validation resembles the test and no background
+    /// loses all its training acquisitions while another has some left. At least one training
+    /// recording always stays; `count = 0` leaves the fold as it is.
+    pub fn with_validation(mut self, m: &DatasetManifest, count: usize) -> Self {
+        let count = count.min(self.train.len().saturating_sub(1));
+        if count == 0 {
+            return self;
+        }
+        let entry = |n: &str| m.recordings.iter().find(|r| r.name == n);
+        let test_like = |r: &DatasetEntry| {
+            r.mode == Mode::Fly
+                && r.difficulty == Difficulty::Challenging
+                && TEST_SETS.contains(&r.set.as_str())
+        };
+        // Per set: its training recordings, test-like sets first (in TEST_SETS order).
+        let mut sets: Vec<(bool, usize, String)> = Vec::new();
+        for n in &self.train {
+            if let Some(r) = entry(n)
+                && !sets.iter().any(|(_, _, s)| *s == r.set)
+            {
+                let rank = TEST_SETS
+                    .iter()
+                    .position(|t| *t == r.set)
+                    .unwrap_or(usize::MAX);
+                sets.push((!test_like(r), rank, r.set.clone()));
+            }
+        }
+        sets.sort();
+        let mut per_set: Vec<Vec<String>> = sets
+            .iter()
+            .map(|(_, _, set)| {
+                let mut v: Vec<String> = self
+                    .train
+                    .iter()
+                    .filter(|n| entry(n).is_some_and(|r| r.set == *set))
+                    .cloned()
+                    .collect();
+                v.sort_by_key(|n| natural_key(n));
+                v
+            })
+            .collect();
+        let mut picked = Vec::new();
+        // Round-robin over the test-like sets, then over the others, each set keeping one
+        // training acquisition; only if that is not enough, sets may give their last one.
+        let groups = [
+            sets.iter().map(|(other, _, _)| !*other).collect::<Vec<bool>>(),
+            sets.iter().map(|(other, _, _)| *other).collect(),
+            vec![true; sets.len()],
+        ];
+        for (g, members) in groups.iter().enumerate() {
+            let keep = if g < 2 { 1 } else { 0 };
+            loop {
+                let mut any = false;
+                for (v, _) in per_set.iter_mut().zip(members).filter(|(_, m)| **m) {
+                    if picked.len() < count && v.len() > keep {
+                        picked.push(v.remove(v.len() - 1));
+                        any = true;
+                    }
+                }
+                if !any || picked.len() >= count {
+                    break;
+                }
+            }
+        }
+        self.train.retain(|n| !picked.contains(n));
+        picked.sort_by_key(|n| natural_key(n));
+        self.validation = picked;
+        self
+    }
 }
 
 fn natural_key(name: &str) -> (u64, String) {
@@ -94,22 +172,34 @@ pub fn paper_folds(m: &DatasetManifest) -> Result<Vec<Fold>, DataError> {
                 .filter(|r| r.name != t.name)
                 .map(|r| r.name.clone())
                 .collect(),
+            validation: Vec::new(),
             test: vec![t.name.clone()],
         })
         .collect())
 }
 
-/// A small split for quick runs: the first paper test recording (or, without candidates, the last
-/// recording by name) as test, and up to `train_count` others as training, one per set in turn.
-pub fn quick_split(m: &DatasetManifest, train_count: usize) -> Result<Fold, DataError> {
-    let test = match candidates(m).first() {
-        Some(t) => t.name.clone(),
-        None => m
-            .recordings
-            .iter()
+/// A small split for quick runs: the first `test_count` paper test candidates (round-robin over
+/// the test sets; or, without candidates, the last recording by name) as test, and up to
+/// `train_count` others as training, one per set in turn.
+pub fn quick_split(
+    m: &DatasetManifest,
+    train_count: usize,
+    test_count: usize,
+) -> Result<Fold, DataError> {
+    let c = candidates(m);
+    let tests: Vec<String> = if c.is_empty() {
+        vec![
+            m.recordings
+                .iter()
+                .map(|r| r.name.clone())
+                .max_by_key(|n| natural_key(n))
+                .ok_or_else(|| DataError::invalid("dataset.toml", "no recordings"))?,
+        ]
+    } else {
+        c.iter()
+            .take(test_count.max(1))
             .map(|r| r.name.clone())
-            .max_by_key(|n| natural_key(n))
-            .ok_or_else(|| DataError::invalid("dataset.toml", "no recordings"))?,
+            .collect()
     };
     let mut sets: Vec<&str> = m.recordings.iter().map(|r| r.set.as_str()).collect();
     sets.sort();
@@ -120,7 +210,7 @@ pub fn quick_split(m: &DatasetManifest, train_count: usize) -> Result<Fold, Data
             let mut v: Vec<&DatasetEntry> = m
                 .recordings
                 .iter()
-                .filter(|r| r.set == *s && r.name != test)
+                .filter(|r| r.set == *s && !tests.contains(&r.name))
                 .collect();
             v.sort_by_key(|r| natural_key(&r.name));
             v
@@ -141,7 +231,8 @@ pub fn quick_split(m: &DatasetManifest, train_count: usize) -> Result<Fold, Data
     Ok(Fold {
         name: "quick".into(),
         train,
-        test: vec![test],
+        validation: Vec::new(),
+        test: tests,
     })
 }
 
@@ -207,10 +298,13 @@ mod tests {
     #[test]
     fn quick_split_is_small_and_disjoint_and_no_candidates_is_an_error() {
         let m = paper_table();
-        let q = quick_split(&m, 3).unwrap();
+        let q = quick_split(&m, 3, 1).unwrap();
         assert_eq!(q.test, ["f-aisles-1"]);
         assert_eq!(q.train.len(), 3);
         assert!(!q.train.contains(&q.test[0]));
+        let q = quick_split(&m, usize::MAX, 3).unwrap();
+        assert_eq!(q.test, ["f-aisles-1", "f-aisles-gate-1", "f-aisles-wall-1"]);
+        assert_eq!(q.train.len(), 27);
         let hover_only = DatasetManifest {
             recordings: m
                 .recordings
@@ -225,6 +319,37 @@ mod tests {
                 .to_string()
                 .contains("no test fold")
         );
-        assert_eq!(quick_split(&hover_only, 2).unwrap().test, ["h-aisles-7"]);
+        assert_eq!(
+            quick_split(&hover_only, 2, 1).unwrap().test,
+            ["h-aisles-7"]
+        );
+    }
+
+    #[test]
+    fn validation_comes_from_training_acquisitions_like_the_test_ones() {
+        let m = paper_table();
+        let f = paper_folds(&m).unwrap().remove(0);
+        let v = f.clone().with_validation(&m, 3);
+        // Disjoint from test and from the remaining training set; nothing lost.
+        assert_eq!(v.validation.len(), 3);
+        assert_eq!(v.train.len() + v.validation.len(), f.train.len());
+        for n in &v.validation {
+            assert!(!v.train.contains(n) && !v.test.contains(n), "{n}");
+        }
+        // One per challenging fly set, each of which keeps training acquisitions.
+        let sets: Vec<&str> = v
+            .validation
+            .iter()
+            .map(|n| n.rsplit_once('-').unwrap().0)
+            .collect();
+        let mut sorted = sets.clone();
+        sorted.sort();
+        assert_eq!(sorted, ["f-aisles", "f-aisles-gate", "f-aisles-wall"]);
+        for set in TEST_SETS {
+            assert!(v.train.iter().any(|n| n.rsplit_once('-').unwrap().0 == set));
+        }
+        // Never the whole training set; 0 changes nothing.
+        assert_eq!(f.clone().with_validation(&m, 100).train.len(), 1);
+        assert_eq!(f.clone().with_validation(&m, 0), f);
     }
 }

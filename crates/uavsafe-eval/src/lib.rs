@@ -6,6 +6,7 @@ pub mod bench;
 pub mod error;
 pub mod folds;
 pub mod metrics;
+pub mod panels;
 pub mod plot;
 pub mod pr;
 pub mod report;

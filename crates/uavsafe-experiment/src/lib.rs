@@ -1,7 +1,8 @@
 //! uavsafe-experiment: the paper's experiments end to end (simulate → train → evaluate under sensor
 //! faults → report), resumable, over the library crates.
 //!
-//! - [`plan`]: presets (`tiny`, `quick`, `paper`) and the five compared models.
+//! - [`plan`]: presets (`tiny`, `quick`, `study`, `paper`) and the five compared models.
+//! - [`learning`]: learning curves from every run's `losses.csv`.
 //! - [`sensor_set`]: test-time sensor ablations (which modalities are zeroed).
 //! - [`source`]: the data crate's dataset as the training crate's sample source.
 //! - [`runner`]: the resumable experiment itself.
@@ -9,6 +10,7 @@
 
 pub mod error;
 pub mod evaluate;
+pub mod learning;
 pub mod plan;
 pub mod runner;
 pub mod sensor_set;

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
-use uavsafe_nn::{Curriculum, Variant};
+use uavsafe_nn::{Augment, Curriculum, LrSchedule, Variant};
 
 use crate::error::ExperimentError;
 use crate::sensor_set::SensorSet;
@@ -181,6 +181,22 @@ pub struct ExperimentPlan {
     pub seeds: Vec<u64>,
     /// Splits.
     pub folds: FoldPlan,
+    /// Test recordings of the quick split (the first paper test candidates, round-robin over the
+    /// challenging fly sets); the paper's folds test on one each.
+    #[serde(default = "one")]
+    pub quick_tests: usize,
+    /// Training recordings of each fold held out for validation (epoch selection); 0 = none.
+    #[serde(default)]
+    pub validation: usize,
+    /// Train on every n-th frame per epoch, the offset rotating each epoch (see `TrainConfig`).
+    #[serde(default = "one")]
+    pub frame_stride: usize,
+    /// Training augmentation (see `uavsafe_nn::Augment`).
+    #[serde(default)]
+    pub augment: Augment,
+    /// Learning rate over each phase.
+    #[serde(default)]
+    pub lr_schedule: LrSchedule,
     /// Models to train.
     pub models: Vec<ModelKind>,
     /// Test-time sensor combinations.
@@ -188,6 +204,10 @@ pub struct ExperimentPlan {
     /// Test-time recording conditions (test acquisitions simulated again under each).
     #[serde(default)]
     pub conditions: Vec<TestCondition>,
+}
+
+fn one() -> usize {
+    1
 }
 
 /// Training samples (forward, berHu, backward, Adam step) per CPU-second and input pixel ×
@@ -312,6 +332,9 @@ impl ExperimentPlan {
                 self.learning_rate
             ));
         }
+        if self.lr_schedule != LrSchedule::Constant {
+            d.push("The learning rate falls along half a cosine to 1 % of its start over each phase (the paper keeps it constant).".into());
+        }
         if self.batch_size != 32 {
             d.push(format!(
                 "Batch {} instead of the paper's 32: on a CPU a sample costs the same at batch 16 and 32 (measured), so a smaller batch gives twice the optimizer steps for the same time.",
@@ -327,7 +350,35 @@ impl ExperimentPlan {
             ));
         }
         if self.folds != FoldPlan::Paper {
-            d.push("One train/test split instead of the paper's 5 folds.".into());
+            d.push(format!(
+                "One train/test split ({} test acquisition{}) instead of the paper's 5 folds.",
+                self.quick_tests,
+                if self.quick_tests == 1 { "" } else { "s" }
+            ));
+        }
+        if self.validation > 0 {
+            d.push(format!(
+                "{} training acquisitions per fold held out for validation: each run keeps the epoch of each phase that scores best on them (box phase: share of person frames boxed at IoU ≥ 0.5; presence phase: peak F1). The paper names no validation set.",
+                self.validation
+            ));
+        }
+        if self.frame_stride > 1 {
+            d.push(format!(
+                "Each epoch trains on every {}th frame (the offset moves each epoch), so an epoch is {}× shorter than a pass over every frame.",
+                self.frame_stride, self.frame_stride
+            ));
+        }
+        if !self.augment.is_none() {
+            d.push(format!(
+                "Training augmentation, the same for every channel and the box: left–right mirror with p = {}, translation up to {} % of the image, RGB gain ×{}–{}. The paper names none.",
+                self.augment.hflip,
+                self.augment.shift * 100.0,
+                self.augment.rgb_gain[0],
+                self.augment.rgb_gain[1]
+            ));
+        }
+        if self.epochs_box % 2 == 1 || self.epochs_presence % 2 == 1 {
+            d.push("SAUL's two stages are halves of each phase's optimizer steps (the paper: of its epochs), so a phase of any length has both.".into());
         }
         let n = self.sim.only.as_ref().map_or(30, Vec::len);
         if n != 30 {
@@ -355,10 +406,7 @@ impl ExperimentPlan {
                 (&simulated, Some(self.sim.duration_s))
             }
         };
-        let folds = match self.folds {
-            FoldPlan::Paper => uavsafe_data::folds::paper_folds(manifest)?,
-            FoldPlan::Quick => vec![uavsafe_data::folds::quick_split(manifest, usize::MAX)?],
-        };
+        let folds = self.make_folds(manifest)?;
         // Frames per recording: the plan's duration when simulating, else the paper-like 20 s.
         let frames = durations.unwrap_or(20.0) * FPS;
         let (h, w) = (
@@ -367,11 +415,14 @@ impl ExperimentPlan {
         );
         let per_run = self.models.len() * self.seeds.len();
         let (mut box_se, mut pres_se, mut test_fw) = (0.0, 0.0, 0.0);
+        let epochs = (self.epochs_box + self.epochs_presence) as f64;
         for f in &folds {
-            let train = f.train.len() as f64 * frames;
+            let train = f.train.len() as f64 * frames / self.frame_stride.max(1) as f64;
             let test = f.test.len() as f64 * frames;
             box_se += per_run as f64 * train * self.epochs_box as f64;
             pres_se += per_run as f64 * train * self.epochs_presence as f64;
+            // Validation: one forward pass per frame and epoch.
+            test_fw += per_run as f64 * f.validation.len() as f64 * frames * epochs;
             test_fw +=
                 per_run as f64 * test * (self.sensor_sets.len() + self.conditions.len()) as f64;
         }
@@ -416,6 +467,27 @@ impl ExperimentPlan {
         })
     }
 
+    /// The plan's train / validation / test splits of the recordings in `manifest`: the paper's
+    /// folds or the quick split, then [`ExperimentPlan::validation`] training recordings of each
+    /// moved to its validation set (`uavsafe_data::folds::Fold::with_validation`).
+    pub fn make_folds(
+        &self,
+        manifest: &uavsafe_data::DatasetManifest,
+    ) -> Result<Vec<uavsafe_data::folds::Fold>, ExperimentError> {
+        let folds = match self.folds {
+            FoldPlan::Paper => uavsafe_data::folds::paper_folds(manifest)?,
+            FoldPlan::Quick => vec![uavsafe_data::folds::quick_split(
+                manifest,
+                usize::MAX,
+                self.quick_tests,
+            )?],
+        };
+        Ok(folds
+            .into_iter()
+            .map(|f| f.with_validation(manifest, self.validation))
+            .collect())
+    }
+
     /// The dataset manifest the simulator would write for this plan (from the acquisition table,
     /// nothing simulated).
     pub fn simulated_manifest(&self) -> Result<uavsafe_data::DatasetManifest, ExperimentError> {
@@ -454,15 +526,26 @@ impl ExperimentPlan {
         Ok(uavsafe_data::DatasetManifest { recordings })
     }
 
-    /// A preset by name: `tiny`, `quick` or `paper`.
+    /// A preset by name: `tiny`, `quick`, `study` or `paper`.
     pub fn preset(name: &str) -> Result<Self, ExperimentError> {
         match name {
             "tiny" => Ok(Self::tiny()),
             "quick" => Ok(Self::quick()),
+            "study" => Ok(Self::study()),
             "paper" => Ok(Self::paper()),
             other => Err(ExperimentError::Plan(format!(
-                "unknown preset {other:?}: expected tiny, quick or paper"
+                "unknown preset {other:?}: expected tiny, quick, study or paper"
             ))),
+        }
+    }
+
+    /// The augmentation of the CPU presets: a left–right mirror, a translation of up to 6 % of
+    /// the image and an RGB gain of ×0.7–1.3, all applied to every channel and the box alike.
+    pub fn cpu_augment() -> Augment {
+        Augment {
+            hflip: 0.5,
+            shift: 0.06,
+            rgb_gain: [0.7, 1.3],
         }
     }
 
@@ -472,7 +555,7 @@ impl ExperimentPlan {
             preset: "tiny".into(),
             sim: SimPlan {
                 only: Some(
-                    ["h-wall-1", "f-wall-1", "f-aisles-1"]
+                    ["h-wall-1", "f-wall-1", "f-wall-2", "f-aisles-1"]
                         .map(String::from)
                         .to_vec(),
                 ),
@@ -486,78 +569,91 @@ impl ExperimentPlan {
             learning_rate: 5e-4,
             seeds: vec![0],
             folds: FoldPlan::Quick,
+            quick_tests: 1,
+            validation: 1,
+            frame_stride: 1,
+            augment: Self::cpu_augment(),
+            lr_schedule: LrSchedule::Cosine,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
             conditions: TestCondition::standard(),
         }
     }
 
-    /// The README's main job: ≤ 30 minutes on 2 cores from a fresh machine (measured 11 min 13 s
-    /// on tch and 17 min 04 s on flex on an earlier machine, release builds, training two runs at
-    /// once; the margin is for a user's slower machine). The budget is spent where it buys the most learning per CPU-minute;
-    /// none of these choices was tuned on the test acquisition:
-    /// - Data: 15 acquisitions × 5 s rather than 12 × 6 s. Consecutive 30 FPS frames are
-    ///   near-duplicates, so the 6th second of a scene teaches less than a new scene; for the same
-    ///   simulated seconds (75 vs 72, ≈ 2.1 CPU-s each) and about the same number of training
-    ///   frames (14 × 150 = 2100 vs 11 × 180 = 1980) the network sees 14 scenes instead of 11,
-    ///   among them every challenging fly background (f-aisles, f-aisles-gate, f-aisles-wall) of
-    ///   the test folds. The test acquisition stays f-aisles-1 (the quick split's first candidate).
-    /// - Batch 16 instead of the paper's 32: burn's CPU backend processes a sample in the same time
-    ///   at batch 16 and 32 (measured with `uavsafe bench train` at 65×86: 91 and 90 samples per
-    ///   CPU-second), so the smaller batch gives twice the Adam steps for the same time — what a
-    ///   schedule of a few epochs lacks most (5 box epochs = 645 steps instead of 350).
-    /// - 5 box epochs and 1 presence epoch: the box loss was still falling steeply after 4 epochs;
-    ///   the presence phase trains only the small presence head on frozen features, and one epoch
-    ///   at batch 16 takes 132 steps, about the 146 that two epochs at batch 32 took (whose loss
-    ///   had levelled off).
-    /// - Adam lr 5e-4 (the paper: 5e-5 over 300 epochs; ten times larger for a schedule ~60 times
-    ///   shorter, as in the earlier quick runs) and input downscale 4 (6×65×86: 16× fewer pixels,
-    ///   so 16× cheaper, than the paper's 6×260×346).
-    /// - 3 seeds (the minimum), 5 models, one split, 7 sensor combinations and the 3 test
-    ///   conditions of [`TestCondition::standard`] (re-simulating the 5 s test acquisition under
-    ///   each costs ≈ 3 × 10 CPU-s; evaluating a model on a recording costs a forward pass per frame).
+    /// The README's main job: ≤ 30 minutes on 2 cores with the default (flex) backend, from a
+    /// fresh machine. Every choice below was made on the validation acquisitions (held out of
+    /// training), never on the test ones:
+    /// - Data: all 30 acquisitions of Table II, 4 s each. Consecutive 30 FPS frames are
+    ///   near-duplicates, so a new scene teaches more than another second of the same one. Three
+    ///   challenging fly acquisitions are the test set (one per test background, so the
+    ///   interval of a claim rests on three acquisitions, not one), three more are validation.
+    /// - Every 2nd frame per epoch (the other half the next epoch) and augmentation that keeps
+    ///   the channels aligned ([`ExperimentPlan::cpu_augment`]).
+    /// - Batch 16 instead of the paper's 32: on a CPU a sample costs the same at batch 16 and 32,
+    ///   so the smaller batch gives twice the Adam steps for the same time.
+    /// - Adam lr 1e-3 (the paper: 5e-5 over 300 epochs) and input downscale 4 (6×65×86: 16×
+    ///   fewer pixels than the paper's 6×260×346).
+    /// - 3 seeds, 5 models, 7 sensor combinations and the 3 test conditions of
+    ///   [`TestCondition::standard`].
     pub fn quick() -> Self {
         ExperimentPlan {
             preset: "quick".into(),
             sim: SimPlan {
-                only: Some(
-                    [
-                        "h-wall-1",
-                        "h-benches-1",
-                        "h-shelves-1",
-                        "h-aisles-1",
-                        "h-aisles-2",
-                        "h-aisles-3",
-                        "f-wall-1",
-                        "f-wall-2",
-                        "f-shelves-benches-1",
-                        "f-gate-1",
-                        "f-aisles-1",
-                        "f-aisles-2",
-                        "f-aisles-3",
-                        "f-aisles-gate-1",
-                        "f-aisles-wall-1",
-                    ]
-                    .map(String::from)
-                    .to_vec(),
-                ),
-                duration_s: 5.0,
+                only: None,
+                duration_s: 4.0,
                 seed: 1,
             },
             downscale: 4,
-            epochs_box: 5,
-            epochs_presence: 1,
+            epochs_box: 8,
+            epochs_presence: 2,
             batch_size: 16,
-            learning_rate: 5e-4,
+            learning_rate: 1e-3,
             seeds: vec![0, 1, 2],
             folds: FoldPlan::Quick,
+            quick_tests: 3,
+            validation: 3,
+            frame_stride: 2,
+            augment: Self::cpu_augment(),
+            lr_schedule: LrSchedule::Cosine,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
             conditions: TestCondition::standard(),
         }
     }
 
-    /// The paper's protocol: the whole table, full resolution, 300 + 40 epochs, 5 folds, 3 seeds.
+    /// The paper's comparisons with the power to test them, overnight on 2 CPU cores: the whole
+    /// table at 10 s per acquisition, the paper's 5 folds (each tests on one challenging fly
+    /// acquisition and validates on three others), 3 seeds, the five models: 75 runs, each with
+    /// the quick preset's recipe trained three times as long (every 3rd frame of three times the
+    /// data, 12 + 3 epochs). `--dry-run` prints its cost.
+    pub fn study() -> Self {
+        ExperimentPlan {
+            preset: "study".into(),
+            sim: SimPlan {
+                only: None,
+                duration_s: 10.0,
+                seed: 1,
+            },
+            downscale: 4,
+            epochs_box: 12,
+            epochs_presence: 3,
+            batch_size: 16,
+            learning_rate: 1e-3,
+            seeds: vec![0, 1, 2],
+            folds: FoldPlan::Paper,
+            quick_tests: 1,
+            validation: 3,
+            frame_stride: 3,
+            augment: Self::cpu_augment(),
+            lr_schedule: LrSchedule::Cosine,
+            models: ModelKind::ALL.to_vec(),
+            sensor_sets: SensorSet::EVERY.to_vec(),
+            conditions: TestCondition::standard(),
+        }
+    }
+
+    /// The paper's protocol: the whole table, full resolution, 300 + 40 epochs, 5 folds, 3 seeds;
+    /// no validation split, stride or augmentation (the paper names none).
     pub fn paper() -> Self {
         ExperimentPlan {
             preset: "paper".into(),
@@ -573,6 +669,11 @@ impl ExperimentPlan {
             learning_rate: 5e-5,
             seeds: vec![0, 1, 2],
             folds: FoldPlan::Paper,
+            quick_tests: 1,
+            validation: 0,
+            frame_stride: 1,
+            augment: Augment::NONE,
+            lr_schedule: LrSchedule::Constant,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
             conditions: TestCondition::standard(),
@@ -586,7 +687,7 @@ mod tests {
 
     #[test]
     fn presets_validate_and_their_conditions_parse() {
-        for name in ["tiny", "quick", "paper"] {
+        for name in ["tiny", "quick", "study", "paper"] {
             let p = ExperimentPlan::preset(name).unwrap();
             p.validate().unwrap();
             let keys: Vec<&str> = p.conditions.iter().map(|c| c.key.as_str()).collect();
@@ -641,18 +742,37 @@ mod tests {
     fn quick_preset_estimate_fits_its_budget_and_lists_its_deviations() {
         let p = ExperimentPlan::quick();
         let e = p.estimate(None).unwrap();
+        let f = &e.folds[0];
         assert_eq!(
-            e.folds,
-            vec![("quick".to_string(), 14, vec!["f-aisles-1".to_string()])]
+            f.2,
+            ["f-aisles-1", "f-aisles-gate-1", "f-aisles-wall-1"].map(String::from)
         );
+        // 30 acquisitions: 3 test, 3 validation, 24 training.
+        assert_eq!(f.1, 24);
         assert_eq!(e.runs, 15);
-        // The README promises 30 minutes on 2 cores; the plan aims at 24 by its own cost model
-        // (measured: 11 min 13 s on tch, 17 min 04 s on flex).
+        // The README promises 30 minutes on 2 cores; the plan aims at 24 by its own cost model.
         assert!(e.wall_hours_2_cores * 60.0 <= 24.0, "{}", e.to_text());
         let d = p.deviations().join("\n");
         assert!(
-            d.contains("learning rate 0.0005") && d.contains("Batch 16"),
+            d.contains("learning rate 0.001") && d.contains("Batch 16") && d.contains("validation"),
             "{d}"
         );
+    }
+
+    #[test]
+    fn study_preset_runs_the_papers_folds_overnight() {
+        let p = ExperimentPlan::study();
+        let e = p.estimate(None).unwrap();
+        assert_eq!(e.folds.len(), 5);
+        assert_eq!(e.runs, 75);
+        assert!(p.seeds.len() >= 3);
+        assert!(
+            e.folds
+                .iter()
+                .all(|(_, train, test)| *train == 26 && test.len() == 1),
+            "{:?}",
+            e.folds
+        );
+        assert!(e.wall_hours_2_cores <= 8.0, "{}", e.to_text());
     }
 }

@@ -42,7 +42,7 @@ use rayon::prelude::*;
 use uavsafe_eval::StageTime;
 
 use crate::error::ExperimentError;
-use crate::plan::{ExperimentPlan, FoldPlan, ModelKind, TestCondition};
+use crate::plan::{ExperimentPlan, ModelKind, TestCondition};
 use crate::sensor_set::SensorSet;
 use crate::source::DatasetSource;
 use crate::timing::{self, Clock};
@@ -145,7 +145,7 @@ pub fn run(
     let data_dir = ensure_data(ctx, on_event)?;
     let manifest = DatasetManifest::load(&data_dir)?;
     let calibration = ensure_calibration(&data_dir, out, on_event)?;
-    let folds = make_folds(&ctx.plan, &manifest)?;
+    let folds = ctx.plan.make_folds(&manifest)?;
     timing::add(&mut stages, "simulate", clock.elapsed());
     if folds.is_empty() {
         return Err(ExperimentError::Plan(format!(
@@ -170,9 +170,14 @@ pub fn run(
     let mut index = 0;
     for fold in &folds {
         let _ = on_event(Event::Stage(format!(
-            "fold {}: train on {} recordings, test on {}",
+            "fold {}: train on {} recordings, validate on {}, test on {}",
             fold.name,
             fold.train.len(),
+            if fold.validation.is_empty() {
+                "none".to_string()
+            } else {
+                fold.validation.join(", ")
+            },
             fold.test.join(", ")
         )));
         let paths =
@@ -224,6 +229,11 @@ pub fn run(
         }
         let d = FoldDatasets {
             train: open(&paths(&fold.train))?,
+            validation: if fold.validation.is_empty() {
+                None
+            } else {
+                Some(open(&paths(&fold.validation))?)
+            },
             test: open(&paths(&fold.test))?,
             conditions: faulted,
         };
@@ -235,6 +245,7 @@ pub fn run(
         )));
         for ds in [&d.train, &d.test]
             .into_iter()
+            .chain(d.validation.as_ref())
             .chain(d.conditions.iter().map(|(_, ds)| ds))
         {
             (0..ds.len())
@@ -248,7 +259,7 @@ pub fn run(
             configs.push(train_config(ctx, r.model, r.seed, &d.train)?);
         }
         let clock = Clock::start();
-        let trained = train_concurrently(ctx, &d.train, &pending, &configs, total, on_event)?;
+        let trained = train_concurrently(ctx, &d, &pending, &configs, total, on_event)?;
         let block = clock.elapsed();
         timing::add(&mut stages, "train", block);
         // Per model: the wall time of its runs (they overlap when several train at once), and
@@ -296,6 +307,7 @@ pub fn run(
     let _ = on_event(Event::Stage("aggregating".into()));
     let clock = Clock::start();
     let mut results = aggregate(ctx, &data_dir, &folds, &conditions.ready)?;
+    crate::learning::write_learning_curves(out, &ctx.plan, &folds)?;
     results.sample_frames = sample_frames(ctx, &data_dir, &folds)?;
     results.notes = notes(ctx, &data_dir, calibration.as_ref());
     results.notes.extend(conditions.notes.iter().cloned());
@@ -318,6 +330,8 @@ pub fn run(
 /// The datasets of one fold: training, test, and the test acquisitions under each condition.
 struct FoldDatasets {
     train: FrameDataset,
+    /// Held-out training acquisitions that pick each run's epochs.
+    validation: Option<FrameDataset>,
     test: FrameDataset,
     conditions: Vec<(String, FrameDataset)>,
 }
@@ -567,16 +581,6 @@ pub fn ensure_calibration(
     Ok(Some(cal))
 }
 
-fn make_folds(
-    plan: &ExperimentPlan,
-    manifest: &DatasetManifest,
-) -> Result<Vec<Fold>, ExperimentError> {
-    Ok(match plan.folds {
-        FoldPlan::Paper => uavsafe_data::folds::paper_folds(manifest)?,
-        FoldPlan::Quick => vec![uavsafe_data::folds::quick_split(manifest, usize::MAX)?],
-    })
-}
-
 fn train_config(
     ctx: &Context,
     model: ModelKind,
@@ -599,6 +603,9 @@ fn train_config(
         adam_epsilon: 1e-8,
         seed,
         curriculum: model.curriculum(),
+        frame_stride: ctx.plan.frame_stride,
+        augment: ctx.plan.augment,
+        lr_schedule: ctx.plan.lr_schedule,
         backend: ctx.backend,
     };
     config.validate()?;
@@ -646,7 +653,7 @@ fn concurrency(ctx: &Context, runs: usize) -> (usize, usize) {
 /// (checkpointed, resumable).
 fn train_concurrently(
     ctx: &Context,
-    train: &FrameDataset,
+    data: &FoldDatasets,
     pending: &[PendingRun],
     configs: &[TrainConfig],
     total: usize,
@@ -688,7 +695,7 @@ fn train_concurrently(
                         };
                         train_or_resume(
                             &configs[i],
-                            train,
+                            data,
                             &pending[i].run_dir,
                             &ctx.revision,
                             &mut progress,
@@ -748,7 +755,7 @@ fn train_concurrently(
 /// Trains the run in `dir` (or resumes it) and returns the final model folder.
 fn train_or_resume(
     config: &TrainConfig,
-    train: &FrameDataset,
+    data: &FoldDatasets,
     dir: &Path,
     revision: &str,
     progress: uavsafe_nn::train::ProgressFn<'_>,
@@ -757,11 +764,12 @@ fn train_or_resume(
     if final_dir.join("model.bpk").exists() {
         return Ok(final_dir);
     }
-    let source = DatasetSource::new(train);
+    let source = DatasetSource::new(&data.train);
+    let val = data.validation.as_ref().map(DatasetSource::new);
     let report = if checkpoint::latest(dir)?.is_some() {
-        uavsafe_nn::resume(dir, &source, None, progress)?
+        uavsafe_nn::resume(dir, &source, val.as_ref(), progress)?
     } else {
-        uavsafe_nn::train(config, &source, None, dir, revision, progress)?
+        uavsafe_nn::train(config, &source, val.as_ref(), dir, revision, progress)?
     };
     report.model_dir.ok_or(ExperimentError::Stopped)
 }

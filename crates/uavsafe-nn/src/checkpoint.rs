@@ -41,6 +41,14 @@ pub struct EpochLoss {
     pub train_loss: f32,
     /// The same loss on the validation source, if one was given.
     pub val_loss: Option<f32>,
+    /// Share of the validation frames with a person whose predicted box has IoU ≥ 0.5 with the
+    /// label: the recall a perfect presence head would reach, the box phase's selection metric.
+    #[serde(default)]
+    pub val_box_hits: Option<f32>,
+    /// Peak F1 at IoU 0.5 over the validation frames (presence phase only: before it the presence
+    /// head is untrained), the presence phase's selection metric.
+    #[serde(default)]
+    pub val_peak_f1: Option<f32>,
     /// Optimizer steps taken.
     pub steps: usize,
 }
@@ -62,6 +70,10 @@ pub struct TrainState {
     pub revision: String,
     /// Every completed epoch, in order.
     pub history: Vec<EpochLoss>,
+    /// The epoch (0-based) of each phase (box, presence) whose weights the model keeps, chosen on
+    /// the validation source; `None` where no validation source was given (the last epoch).
+    #[serde(default)]
+    pub selected: [Option<usize>; 2],
 }
 
 pub(crate) const MODEL_FILE: &str = "model.bpk";

@@ -4,6 +4,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::augment::Augment;
 use crate::backend::BackendConfig;
 use crate::dropout::Curriculum;
 use crate::error::{NnError, Result};
@@ -28,6 +29,33 @@ impl Phase {
         match self {
             Phase::Box => 0,
             Phase::Presence => 1,
+        }
+    }
+}
+
+/// The learning rate over a phase.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LrSchedule {
+    /// `learning_rate` throughout (the paper).
+    #[default]
+    Constant,
+    /// Half a cosine from `learning_rate` down to 1 % of it over each phase's steps (Loshchilov &
+    /// Hutter 2017, without restarts): a short schedule ends on small steps instead of stopping
+    /// mid-stride.
+    Cosine,
+}
+
+impl LrSchedule {
+    /// The rate at `progress` (fraction of the phase done) for base rate `lr`.
+    pub fn at(self, lr: f64, progress: f64) -> f64 {
+        match self {
+            LrSchedule::Constant => lr,
+            LrSchedule::Cosine => {
+                let floor = 0.01 * lr;
+                let x = progress.clamp(0.0, 1.0);
+                floor + (lr - floor) * 0.5 * (1.0 + (std::f64::consts::PI * x).cos())
+            }
         }
     }
 }
@@ -59,6 +87,17 @@ pub struct TrainConfig {
     /// Modality dropout curriculum.
     #[serde(default)]
     pub curriculum: Curriculum,
+    /// Train on every `frame_stride`-th frame in each epoch, the offset moving by one each epoch,
+    /// so consecutive near-duplicate frames (30 FPS) are spread over epochs rather than repeated
+    /// within one; 1 = every frame every epoch.
+    #[serde(default = "default_stride")]
+    pub frame_stride: usize,
+    /// Augmentation (off by default, as in the paper).
+    #[serde(default)]
+    pub augment: Augment,
+    /// How the learning rate changes over each phase (constant by default, as in the paper).
+    #[serde(default)]
+    pub lr_schedule: LrSchedule,
     /// Backend.
     #[serde(default)]
     pub backend: BackendConfig,
@@ -79,6 +118,9 @@ fn default_lr() -> f64 {
 fn default_eps() -> f32 {
     1e-8
 }
+fn default_stride() -> usize {
+    1
+}
 
 impl TrainConfig {
     /// The paper's run (§V) for `model`: 300 + 40 epochs, batch 32, Adam lr 5e-5, SAUL.
@@ -92,6 +134,9 @@ impl TrainConfig {
             adam_epsilon: default_eps(),
             seed: 0,
             curriculum: Curriculum::Saul,
+            frame_stride: 1,
+            augment: Augment::NONE,
+            lr_schedule: LrSchedule::Constant,
             backend: BackendConfig::default(),
         }
     }
@@ -128,6 +173,10 @@ impl TrainConfig {
     /// Checks ranges.
     pub fn validate(&self) -> Result<()> {
         self.model.validate()?;
+        if self.frame_stride == 0 {
+            return Err(NnError::Config("frame_stride must be at least 1".into()));
+        }
+        self.augment.validate()?;
         if self.batch_size == 0 {
             return Err(NnError::Config("batch_size must be at least 1".into()));
         }
@@ -176,6 +225,19 @@ mod tests {
     }
 
     #[test]
+    fn cosine_schedule_starts_at_the_rate_and_ends_at_one_percent() {
+        let lr = 1e-3;
+        assert_eq!(LrSchedule::Constant.at(lr, 0.7), lr);
+        let c = LrSchedule::Cosine;
+        assert!((c.at(lr, 0.0) - lr).abs() < 1e-15);
+        assert!((c.at(lr, 1.0) - 0.01 * lr).abs() < 1e-15);
+        // Half way down the cosine: the mean of the two ends.
+        assert!((c.at(lr, 0.5) - 0.505 * lr).abs() < 1e-12);
+        let steps: Vec<f64> = (0..=10).map(|k| c.at(lr, k as f64 / 10.0)).collect();
+        assert!(steps.windows(2).all(|w| w[1] < w[0]));
+    }
+
+    #[test]
     fn custom_curriculum_from_toml() {
         let text = r#"
             seed = 3
@@ -183,7 +245,7 @@ mod tests {
             height = 64
             width = 80
             [curriculum.custom]
-            box_phase = { stages = [{ start_epoch = 0, end_epoch = 2, p = [0.5, 0.0, 0.0] }] }
+            box_phase = { stages = [{ from = 0.0, to = 0.5, p = [0.5, 0.0, 0.0] }] }
             presence_phase = { stages = [] }
         "#;
         let cfg = TrainConfig::from_toml(text, Path::new("t.toml")).unwrap();
@@ -194,7 +256,8 @@ mod tests {
         else {
             panic!()
         };
-        assert_eq!(box_phase.probabilities(1), [0.5, 0.0, 0.0]);
+        assert_eq!(box_phase.probabilities(0.25), [0.5, 0.0, 0.0]);
+        assert_eq!(box_phase.probabilities(0.75), [0.0; 3]);
         assert_eq!(presence_phase, &DropoutSchedule::default());
     }
 

@@ -21,19 +21,21 @@ pub const SAUL_P_A: [f32; 3] = [0.7, 0.2, 0.0];
 /// SAUL's p_b, the second half of each phase.
 pub const SAUL_P_B: [f32; 3] = [0.1, 0.0, 0.0];
 
-/// Probabilities `p` for the phase epochs `start_epoch..end_epoch` (0-based, end exclusive).
+/// Probabilities `p` for the part `from..to` of a training phase, as fractions of the phase's
+/// optimizer steps (0 = its first step, 1 = the end). Fractions rather than epochs, so that a
+/// phase of any length, even a single epoch, goes through every stage of its curriculum.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Stage {
-    /// First epoch of the stage (0-based, within the phase).
-    pub start_epoch: usize,
-    /// One past the last epoch of the stage.
-    pub end_epoch: usize,
+    /// Where the stage starts, as a fraction of the phase in [0, 1].
+    pub from: f32,
+    /// Where it ends (exclusive), as a fraction of the phase in [0, 1].
+    pub to: f32,
     /// Zeroing probability of (RGB, DVS, radar).
     pub p: [f32; 3],
 }
 
-/// A schedule for one phase. Epochs that no stage covers use p = 0.
+/// A schedule for one phase. Parts of a phase that no stage covers use p = 0.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DropoutSchedule {
@@ -42,51 +44,56 @@ pub struct DropoutSchedule {
 }
 
 impl DropoutSchedule {
-    /// One probability vector for every epoch.
-    pub fn constant(p: [f32; 3], epochs: usize) -> Self {
+    /// One probability vector for the whole phase.
+    pub fn constant(p: [f32; 3]) -> Self {
         DropoutSchedule {
             stages: vec![Stage {
-                start_epoch: 0,
-                end_epoch: epochs,
+                from: 0.0,
+                to: 1.0,
                 p,
             }],
         }
     }
 
-    /// `first` for the first half of `epochs` (rounded up), `second` for the rest.
-    pub fn halves(first: [f32; 3], second: [f32; 3], epochs: usize) -> Self {
-        let half = epochs.div_ceil(2);
+    /// `first` for the first half of the phase, `second` for the rest (paper Algorithm 1).
+    pub fn halves(first: [f32; 3], second: [f32; 3]) -> Self {
         DropoutSchedule {
             stages: vec![
                 Stage {
-                    start_epoch: 0,
-                    end_epoch: half,
+                    from: 0.0,
+                    to: 0.5,
                     p: first,
                 },
                 Stage {
-                    start_epoch: half,
-                    end_epoch: epochs,
+                    from: 0.5,
+                    to: 1.0,
                     p: second,
                 },
             ],
         }
     }
 
-    /// The probabilities in force at `epoch`.
-    pub fn probabilities(&self, epoch: usize) -> [f32; 3] {
+    /// The probabilities in force at `progress`, the fraction of the phase done before a step.
+    pub fn probabilities(&self, progress: f32) -> [f32; 3] {
+        let x = progress.clamp(0.0, 1.0);
         self.stages
             .iter()
-            .find(|s| (s.start_epoch..s.end_epoch).contains(&epoch))
+            .find(|s| x >= s.from && (x < s.to || (s.to >= 1.0 && x >= 1.0)))
             .map_or([0.0; 3], |s| s.p)
     }
 
-    /// Probabilities in [0, 1], ranges not empty and not overlapping.
+    /// The probabilities of step `step` (0-based) of a phase of `steps` steps.
+    pub fn at_step(&self, step: usize, steps: usize) -> [f32; 3] {
+        self.probabilities(step as f32 / steps.max(1) as f32)
+    }
+
+    /// Probabilities in [0, 1], fractions in [0, 1], stages not empty and not overlapping.
     pub fn validate(&self, what: &str) -> Result<()> {
         for (i, s) in self.stages.iter().enumerate() {
-            if s.start_epoch >= s.end_epoch {
+            if !(0.0..=1.0).contains(&s.from) || !(0.0..=1.0).contains(&s.to) || s.from >= s.to {
                 return Err(NnError::Config(format!(
-                    "{what} stage {i}: start_epoch {} must be below end_epoch {}",
-                    s.start_epoch, s.end_epoch
+                    "{what} stage {i}: need 0 <= from < to <= 1 (fractions of the phase), got from {} to {}",
+                    s.from, s.to
                 )));
             }
             if let Some(p) = s.p.iter().find(|p| !(0.0..=1.0).contains(*p)) {
@@ -95,7 +102,7 @@ impl DropoutSchedule {
                 )));
             }
             for (j, t) in self.stages.iter().enumerate().skip(i + 1) {
-                if s.start_epoch < t.end_epoch && t.start_epoch < s.end_epoch {
+                if s.from < t.to && t.from < s.to {
                     return Err(NnError::Config(format!(
                         "{what}: stages {i} and {j} overlap"
                     )));
@@ -115,7 +122,7 @@ pub enum Curriculum {
     /// BlackIn: fixed p = (0.3, 0.09, 0) in both phases.
     #[serde(rename = "blackin")]
     BlackIn,
-    /// SAUL: p_a = (0.7, 0.2, 0) for the first half of each phase, then p_b = (0.1, 0, 0).
+    /// SAUL: p_a = (0.7, 0.2, 0) for the first half of each phase's steps, then p_b = (0.1, 0, 0).
     #[default]
     Saul,
     /// User schedules, one per phase.
@@ -128,12 +135,12 @@ pub enum Curriculum {
 }
 
 impl Curriculum {
-    /// The schedule of phase `presence` (false = box phase) that lasts `epochs` epochs.
-    pub fn schedule(&self, presence: bool, epochs: usize) -> DropoutSchedule {
+    /// The schedule of phase `presence` (false = box phase).
+    pub fn schedule(&self, presence: bool) -> DropoutSchedule {
         match self {
             Curriculum::None => DropoutSchedule::default(),
-            Curriculum::BlackIn => DropoutSchedule::constant(BLACKIN_P, epochs),
-            Curriculum::Saul => DropoutSchedule::halves(SAUL_P_A, SAUL_P_B, epochs),
+            Curriculum::BlackIn => DropoutSchedule::constant(BLACKIN_P),
+            Curriculum::Saul => DropoutSchedule::halves(SAUL_P_A, SAUL_P_B),
             Curriculum::Custom {
                 box_phase,
                 presence_phase,
@@ -190,21 +197,32 @@ mod tests {
     #[test]
     fn saul_halves_each_phase_as_in_the_paper() {
         // Paper §V: p_a for the first 150 of 300 box epochs and the first 20 of 40 presence epochs.
-        let s = Curriculum::Saul.schedule(false, 300);
-        assert_eq!(s.probabilities(0), SAUL_P_A);
-        assert_eq!(s.probabilities(149), SAUL_P_A);
-        assert_eq!(s.probabilities(150), SAUL_P_B);
-        assert_eq!(s.probabilities(299), SAUL_P_B);
-        let s = Curriculum::Saul.schedule(true, 40);
-        assert_eq!(s.probabilities(19), SAUL_P_A);
-        assert_eq!(s.probabilities(20), SAUL_P_B);
-        let b = Curriculum::BlackIn.schedule(true, 40);
-        assert_eq!(b.probabilities(0), [0.3, 0.09, 0.0]);
-        assert_eq!(b.probabilities(39), [0.3, 0.09, 0.0]);
-        assert_eq!(
-            Curriculum::None.schedule(false, 10).probabilities(3),
-            [0.0; 3]
-        );
+        let steps_per_epoch = 7;
+        let s = Curriculum::Saul.schedule(false);
+        let n = 300 * steps_per_epoch;
+        assert_eq!(s.at_step(0, n), SAUL_P_A);
+        assert_eq!(s.at_step(150 * steps_per_epoch - 1, n), SAUL_P_A);
+        assert_eq!(s.at_step(150 * steps_per_epoch, n), SAUL_P_B);
+        assert_eq!(s.at_step(n - 1, n), SAUL_P_B);
+        let s = Curriculum::Saul.schedule(true);
+        let n = 40 * steps_per_epoch;
+        assert_eq!(s.at_step(20 * steps_per_epoch - 1, n), SAUL_P_A);
+        assert_eq!(s.at_step(20 * steps_per_epoch, n), SAUL_P_B);
+        let b = Curriculum::BlackIn.schedule(true);
+        assert_eq!(b.at_step(0, n), [0.3, 0.09, 0.0]);
+        assert_eq!(b.at_step(n - 1, n), [0.3, 0.09, 0.0]);
+        assert_eq!(Curriculum::None.schedule(false).at_step(3, 10), [0.0; 3]);
+    }
+
+    #[test]
+    fn a_one_epoch_phase_still_goes_through_both_saul_stages() {
+        // One epoch of 9 steps: steps 0-4 are the first half (p_a), 5-8 the second (p_b).
+        let s = Curriculum::Saul.schedule(true);
+        let seen: Vec<[f32; 3]> = (0..9).map(|k| s.at_step(k, 9)).collect();
+        assert_eq!(seen.iter().filter(|p| **p == SAUL_P_A).count(), 5);
+        assert_eq!(seen.iter().filter(|p| **p == SAUL_P_B).count(), 4);
+        // A single step is the first stage only: it cannot be split.
+        assert_eq!(s.at_step(0, 1), SAUL_P_A);
     }
 
     #[test]
@@ -233,18 +251,18 @@ mod tests {
 
     #[test]
     fn rejects_bad_schedules() {
-        let bad_p = DropoutSchedule::constant([1.5, 0.0, 0.0], 3);
+        let bad_p = DropoutSchedule::constant([1.5, 0.0, 0.0]);
         assert!(bad_p.validate("x").is_err());
         let overlap = DropoutSchedule {
             stages: vec![
                 Stage {
-                    start_epoch: 0,
-                    end_epoch: 5,
+                    from: 0.0,
+                    to: 0.6,
                     p: [0.0; 3],
                 },
                 Stage {
-                    start_epoch: 4,
-                    end_epoch: 6,
+                    from: 0.5,
+                    to: 1.0,
                     p: [0.0; 3],
                 },
             ],
@@ -257,9 +275,17 @@ mod tests {
                 .contains("overlap")
         );
         assert!(
-            DropoutSchedule::halves(SAUL_P_A, SAUL_P_B, 7)
+            DropoutSchedule::halves(SAUL_P_A, SAUL_P_B)
                 .validate("x")
                 .is_ok()
         );
+        let epochs_not_fractions = DropoutSchedule {
+            stages: vec![Stage {
+                from: 0.0,
+                to: 150.0,
+                p: [0.0; 3],
+            }],
+        };
+        assert!(epochs_not_fractions.validate("x").is_err());
     }
 }

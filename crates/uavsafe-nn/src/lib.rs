@@ -4,6 +4,7 @@
 //! Model code has no backend type parameter: burn 0.22 tensors take their backend from their
 //! `Device` (see [`backend`]).
 
+pub mod augment;
 pub mod backend;
 pub mod bench;
 pub mod berhu;
@@ -24,10 +25,11 @@ pub mod squeezenet;
 pub mod synthetic;
 pub mod train;
 
+pub use augment::Augment;
 pub use backend::{BackendConfig, BackendKind, DEFAULT_BACKEND, set_libtorch_threads};
 pub use bench::{BenchResult, bench_train};
 pub use checkpoint::{EpochLoss, TrainState, load_model, load_model_with_state};
-pub use config::{Phase, TrainConfig};
+pub use config::{LrSchedule, Phase, TrainConfig};
 pub use dropout::{Curriculum, DropoutSchedule, Stage};
 pub use error::{NnError, Result};
 pub use model::{Model, ModelConfig, ModelOutput, Variant};

@@ -7,7 +7,14 @@
 //! exactly the steps an unbroken run takes.
 //!
 //! Phase 1 iterates over the present frames only (absent frames carry no box loss), in batches of
-//! `batch_size` present frames; phase 2 over all frames.
+//! `batch_size` present frames; phase 2 over all frames. With `frame_stride` n > 1 an epoch takes
+//! every n-th frame, starting one frame later each epoch.
+//!
+//! Model selection: given a validation source (frames of acquisitions the run does not train on),
+//! each epoch is scored on it — the box phase by the share of its person frames boxed at IoU ≥ 0.5,
+//! the presence phase by peak F1 — and the best epoch of each phase is kept (`OUT/best-box`,
+//! `OUT/best-presence`): the presence phase starts from the best box epoch, and the final model is
+//! the best presence epoch. Ties go to the earlier epoch.
 //!
 //! With `backend.data_parallel` > 1 each batch is split across that many devices
 //! ([`crate::data_parallel`]); the data order, dropout draws and optimizer are the same.
@@ -25,7 +32,7 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
-use crate::berhu::{berhu, presence_cross_entropy};
+use crate::berhu::{berhu, present_rows, presence_cross_entropy};
 use crate::checkpoint::{self, EpochLoss, FORMAT_VERSION, TrainState};
 use crate::config::{Phase, TrainConfig};
 use crate::data_parallel;
@@ -75,6 +82,7 @@ pub type ProgressFn<'a> = &'a mut dyn FnMut(&Progress) -> ControlFlow<()>;
 
 const ORDER_STREAM: u64 = 1;
 const DROPOUT_STREAM: u64 = 2;
+const AUGMENT_STREAM: u64 = 3;
 
 /// The RNG of one purpose in one epoch: a pure function of (seed, phase, epoch, purpose).
 pub fn epoch_rng(seed: u64, phase: Phase, epoch: usize, purpose: u64) -> ChaCha8Rng {
@@ -160,17 +168,60 @@ fn present_indices<S: SampleSource>(source: &S) -> Result<Vec<usize>> {
     Ok(out)
 }
 
+/// Where the best epoch of `phase` is kept.
+fn best_dir(out: &Path, phase: Phase) -> PathBuf {
+    out.join(match phase {
+        Phase::Box => "best-box",
+        Phase::Presence => "best-presence",
+    })
+}
+
+/// The selection metric of an epoch: box hits in phase 1, peak F1 in phase 2.
+fn selection_metric(e: &EpochLoss) -> Option<f32> {
+    match e.phase {
+        Phase::Box => e.val_box_hits,
+        Phase::Presence => e.val_peak_f1,
+    }
+    .filter(|v| v.is_finite())
+}
+
+/// The best epoch of `phase` in `history` (earliest among equals).
+fn best_epoch(history: &[EpochLoss], phase: Phase) -> Option<(usize, f32)> {
+    let mut best: Option<(usize, f32)> = None;
+    for e in history.iter().filter(|e| e.phase == phase) {
+        if let Some(v) = selection_metric(e)
+            && best.is_none_or(|(_, b)| v > b)
+        {
+            best = Some((e.epoch, v));
+        }
+    }
+    best
+}
+
+/// What a validation pass measures.
+struct Validation {
+    loss: Option<f32>,
+    box_hits: Option<f32>,
+    peak_f1: Option<f32>,
+}
+
 impl<S: SampleSource> Run<'_, S> {
-    fn indices(&mut self, phase: Phase) -> Result<Vec<usize>> {
-        match phase {
+    fn indices(&mut self, phase: Phase, epoch: usize) -> Result<Vec<usize>> {
+        let all = match phase {
             Phase::Box => {
                 if self.present_train.is_none() {
                     self.present_train = Some(present_indices(self.train)?);
                 }
-                Ok(self.present_train.clone().unwrap_or_default())
+                self.present_train.clone().unwrap_or_default()
             }
-            Phase::Presence => Ok((0..self.train.len()).collect()),
+            Phase::Presence => (0..self.train.len()).collect(),
+        };
+        let n = self.config.frame_stride.max(1);
+        if n == 1 {
+            return Ok(all);
         }
+        let offset = epoch % n;
+        Ok(all.into_iter().filter(|i| i % n == offset).collect())
     }
 
     fn load(&self, source: &S, idx: &[usize]) -> Result<Vec<TrainSample>> {
@@ -178,36 +229,109 @@ impl<S: SampleSource> Run<'_, S> {
         idx.iter().map(|&i| fetch(source, i, h, w)).collect()
     }
 
-    /// Mean validation loss of `phase` (no dropout), weighted by batch size.
-    fn validate(&self, model: &Model, phase: Phase) -> Result<Option<f32>> {
-        let Some(val) = self.val else { return Ok(None) };
-        let idx = match phase {
-            Phase::Box => present_indices(val)?,
-            Phase::Presence => (0..val.len()).collect(),
+    /// One pass over the validation source (no dropout, no augmentation): the loss of `phase`
+    /// (weighted by batch size), the share of person frames boxed at IoU ≥ 0.5, and, in the
+    /// presence phase, peak F1.
+    fn validate(&self, model: &Model, phase: Phase) -> Result<Validation> {
+        let none = Validation {
+            loss: None,
+            box_hits: None,
+            peak_f1: None,
         };
-        if idx.is_empty() {
-            return Ok(None);
+        let Some(val) = self.val else {
+            return Ok(none);
+        };
+        if val.is_empty() {
+            return Ok(none);
         }
         let plain = self.devices[0].clone().without_autodiff();
         let m = model.valid();
         let (h, w) = (self.config.model.height, self.config.model.width);
         let (mut sum, mut n) = (0.0, 0usize);
-        for chunk in idx.chunks(self.config.batch_size) {
+        let mut predictions = Vec::with_capacity(val.len());
+        let mut truths = Vec::with_capacity(val.len());
+        let all: Vec<usize> = (0..val.len()).collect();
+        for chunk in all.chunks(self.config.batch_size) {
             let samples = self.load(val, chunk)?;
             let x = input_tensor(stack(&samples), samples.len(), h, w, &plain);
-            let l = match phase {
-                Phase::Box => box_loss(&m, x, &samples),
-                Phase::Presence => presence_loss(&m, x, &samples),
+            let out = m.forward(x);
+            let present: Vec<bool> = samples.iter().map(|s| s.present).collect();
+            let loss = match phase {
+                Phase::Box => present_rows(out.boxes.clone(), &present).map(|pred| {
+                    let kept: Vec<TrainSample> =
+                        samples.iter().filter(|s| s.present).cloned().collect();
+                    (berhu(pred, box_tensor(&kept, &plain)), kept.len())
+                }),
+                Phase::Presence => Some((
+                    presence_cross_entropy(out.presence_logits.clone(), &present),
+                    samples.len(),
+                )),
             };
-            sum += scalar(l)? * samples.len() as f64;
-            n += samples.len();
+            if let Some((l, k)) = loss {
+                sum += scalar(l)? * k as f64;
+                n += k;
+            }
+            let tensor_err = |e| NnError::Tensor(format!("{e:?}"));
+            let boxes: Vec<f32> = out
+                .boxes
+                .into_data()
+                .convert::<f32>()
+                .try_to_vec()
+                .map_err(tensor_err)?;
+            let k = samples.len();
+            let p: Vec<f32> = burn::tensor::activation::softmax(out.presence_logits, 1)
+                .narrow(1, 1, 1)
+                .reshape([k])
+                .into_data()
+                .convert::<f32>()
+                .try_to_vec()
+                .map_err(tensor_err)?;
+            for ((b, score), s) in boxes.chunks(4).zip(p).zip(&samples) {
+                predictions.push(uavsafe_eval::Prediction {
+                    score,
+                    bbox: [b[0], b[1], b[2], b[3]],
+                });
+                truths.push(uavsafe_eval::Truth {
+                    present: s.present,
+                    bbox: s.bbox,
+                });
+            }
         }
-        Ok(Some((sum / n as f64) as f32))
+        let positives = truths.iter().filter(|t| t.present).count();
+        let hits = predictions
+            .iter()
+            .zip(&truths)
+            .filter(|(p, t)| t.present && uavsafe_eval::iou(p.bbox, t.bbox) >= uavsafe_eval::IOU_THRESHOLD)
+            .count();
+        let peak_f1 = match phase {
+            Phase::Box => None,
+            Phase::Presence => Some(
+                uavsafe_eval::PrCurve::compute("validation", &predictions, &truths)
+                    .map_err(|e| NnError::Config(format!("validation metrics: {e}")))?
+                    .peak_f1()
+                    .f1 as f32,
+            ),
+        };
+        Ok(Validation {
+            loss: (n > 0).then(|| (sum / n as f64) as f32),
+            box_hits: (positives > 0).then(|| hits as f32 / positives as f32),
+            peak_f1,
+        })
+    }
+
+    /// The weights kept for `phase`: its best validation epoch, when selection ran, else `model`.
+    fn selected(&self, model: Model, phase: Phase) -> Result<Model> {
+        if best_epoch(&self.history, phase).is_none() {
+            return Ok(model);
+        }
+        let dir = best_dir(self.out, phase);
+        checkpoint::load_weights(&dir, self.config, &self.devices[0])
     }
 
     fn write_losses_csv(&self) -> Result<()> {
         let p = self.out.join("losses.csv");
-        let mut text = String::from("phase,epoch,train_loss,val_loss,steps\n");
+        let mut text =
+            String::from("phase,epoch,train_loss,val_loss,val_box_hits,val_peak_f1,steps\n");
         for e in &self.history {
             text.push_str(&csv_row(e));
         }
@@ -238,13 +362,16 @@ impl<S: SampleSource> Run<'_, S> {
         let mut last_ckpt = checkpoint::latest(self.out)?;
         loop {
             if phase == Phase::Presence {
+                if start_epoch == 0 {
+                    model = self.selected(model, Phase::Box)?;
+                }
                 model = model.freeze_for_presence();
             }
             let mut optim = resumed.take().unwrap_or_else(|| optimizer(cfg));
             let epochs = cfg.epochs(phase);
-            let schedule = cfg.curriculum.schedule(phase == Phase::Presence, epochs);
+            let schedule = cfg.curriculum.schedule(phase == Phase::Presence);
             for epoch in start_epoch..epochs {
-                let mut order = self.indices(phase)?;
+                let mut order = self.indices(phase, epoch)?;
                 if order.is_empty() {
                     return Err(NnError::Config(match phase {
                         Phase::Box => "the box phase has no training sample with a person in it \
@@ -255,11 +382,16 @@ impl<S: SampleSource> Run<'_, S> {
                 }
                 order.shuffle(&mut epoch_rng(cfg.seed, phase, epoch, ORDER_STREAM));
                 let mut drop_rng = epoch_rng(cfg.seed, phase, epoch, DROPOUT_STREAM);
-                let p = schedule.probabilities(epoch);
+                let mut aug_rng = epoch_rng(cfg.seed, phase, epoch, AUGMENT_STREAM);
                 let batches = order.len().div_ceil(cfg.batch_size);
                 let (mut sum, mut n, mut steps) = (0.0, 0usize, 0usize);
                 for (b, chunk) in order.chunks(cfg.batch_size).enumerate() {
-                    let samples = self.load(self.train, chunk)?;
+                    // Stages are fractions of the phase's steps (a 1-epoch phase has both).
+                    let done = (epoch as f64 + b as f64 / batches as f64) / epochs as f64;
+                    let p = schedule.probabilities(done as f32);
+                    let lr = cfg.lr_schedule.at(cfg.learning_rate, done);
+                    let mut samples = self.load(self.train, chunk)?;
+                    cfg.augment.apply(&mut samples, &mut aug_rng);
                     let mut buf = stack(&samples);
                     dropout::apply(&mut buf, h * w, p, &mut drop_rng);
                     let loss_fn = match phase {
@@ -274,7 +406,7 @@ impl<S: SampleSource> Run<'_, S> {
                         (h, w),
                         &loss_fn,
                     )?;
-                    model = optim.step(cfg.learning_rate, model, grads);
+                    model = optim.step(lr, model, grads);
                     steps += 1;
                     sum += value * samples.len() as f64;
                     n += samples.len();
@@ -287,6 +419,7 @@ impl<S: SampleSource> Run<'_, S> {
                         loss: value,
                     });
                 }
+                let v = self.validate(&model, phase)?;
                 let e = EpochLoss {
                     phase,
                     epoch,
@@ -295,10 +428,19 @@ impl<S: SampleSource> Run<'_, S> {
                     } else {
                         f32::NAN
                     },
-                    val_loss: self.validate(&model, phase)?,
+                    val_loss: v.loss,
+                    val_box_hits: v.box_hits,
+                    val_peak_f1: v.peak_f1,
                     steps,
                 };
+                let improved = selection_metric(&e).is_some_and(|m| {
+                    best_epoch(&self.history, phase).is_none_or(|(_, b)| m > b)
+                });
                 self.history.push(e.clone());
+                if improved {
+                    let state = self.state(phase, epoch + 1);
+                    checkpoint::write_dir(&best_dir(self.out, phase), &model, None, &state)?;
+                }
                 let state = self.state(phase, epoch + 1);
                 last_ckpt = Some(checkpoint::save(self.out, &model, &optim, &state)?);
                 self.append_loss(&e)?;
@@ -319,6 +461,7 @@ impl<S: SampleSource> Run<'_, S> {
                 Phase::Presence => break,
             }
         }
+        let model = self.selected(model, Phase::Presence)?;
         let dir = self.out.join("model");
         let state = self.state(Phase::Presence, cfg.epochs_presence);
         checkpoint::write_dir(&dir, &model, None, &state)?;
@@ -339,6 +482,10 @@ impl<S: SampleSource> Run<'_, S> {
             epochs_done,
             revision: self.revision.clone(),
             history: self.history.clone(),
+            selected: [
+                best_epoch(&self.history, Phase::Box).map(|b| b.0),
+                best_epoch(&self.history, Phase::Presence).map(|b| b.0),
+            ],
         }
     }
 }
@@ -348,8 +495,16 @@ fn csv_row(e: &EpochLoss) -> String {
         Phase::Box => "box",
         Phase::Presence => "presence",
     };
-    let val = e.val_loss.map_or(String::new(), |v| format!("{v}"));
-    format!("{phase},{},{},{val},{}\n", e.epoch, e.train_loss, e.steps)
+    let opt = |v: Option<f32>| v.map_or(String::new(), |v| format!("{v}"));
+    format!(
+        "{phase},{},{},{},{},{},{}\n",
+        e.epoch,
+        e.train_loss,
+        opt(e.val_loss),
+        opt(e.val_box_hits),
+        opt(e.val_peak_f1),
+        e.steps
+    )
 }
 
 /// The autodiff devices of the config's backend, main device first.

@@ -64,6 +64,10 @@ pub struct Args {
     /// Recordings to train on (comma separated); default: all of the dataset.
     #[arg(long, value_delimiter = ',')]
     pub recordings: Option<Vec<String>>,
+    /// Validation recordings (comma separated; not trained on): each epoch is scored on them and
+    /// the best epoch of each phase is kept (losses.csv, the dashboard's "valid" lines).
+    #[arg(long, value_delimiter = ',')]
+    pub val_recordings: Option<Vec<String>>,
     /// Continue the run in --out from its latest checkpoint.
     #[arg(long)]
     pub resume: bool,
@@ -77,10 +81,19 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let config = TrainConfig::load(&args.config)?;
     let manifest = DatasetManifest::load(&args.data)?;
+    let val_names = args.val_recordings.unwrap_or_default();
     let names: Vec<String> = match args.recordings {
         Some(r) => r,
-        None => manifest.recordings.iter().map(|e| e.name.clone()).collect(),
+        None => manifest
+            .recordings
+            .iter()
+            .map(|e| e.name.clone())
+            .filter(|n| !val_names.contains(n))
+            .collect(),
     };
+    if let Some(both) = names.iter().find(|n| val_names.contains(n)) {
+        anyhow::bail!("recording {both:?} is in both --recordings and --val-recordings");
+    }
     anyhow::ensure!(
         !names.is_empty(),
         "{}: no recordings to train on",
@@ -105,26 +118,36 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "warning: no calibration.toml or calibration/ recording in the dataset: the radar channel is zero"
         );
     }
-    let paths: Vec<PathBuf> = names.iter().map(|n| args.data.join(n)).collect();
     let cache = CacheConfig {
         dir: args.out.join("cache"),
         dtype: CacheDtype::U8,
     };
-    let ds = FrameDataset::new(
-        &paths,
-        TensorSpec { downscale },
-        calibration.as_ref(),
-        Some(&cache),
-    )?;
-    for w in ds.warnings() {
-        eprintln!("warning: {w}");
-    }
+    let open = |names: &[String]| -> anyhow::Result<FrameDataset> {
+        let paths: Vec<PathBuf> = names.iter().map(|n| args.data.join(n)).collect();
+        let ds = FrameDataset::new(
+            &paths,
+            TensorSpec { downscale },
+            calibration.as_ref(),
+            Some(&cache),
+        )?;
+        for w in ds.warnings() {
+            eprintln!("warning: {w}");
+        }
+        Ok(ds)
+    };
+    let ds = open(&names)?;
+    let val_ds = if val_names.is_empty() {
+        None
+    } else {
+        Some(open(&val_names)?)
+    };
     eprintln!(
         "training on {} frames of {} recordings",
         ds.len(),
         names.len()
     );
     let source = DatasetSource::new(&ds);
+    let val_source = val_ds.as_ref().map(DatasetSource::new);
     let mut display = if !args.plain && std::io::stdout().is_terminal() {
         Display::Dashboard(Box::new(Dashboard::new()))
     } else {
@@ -138,12 +161,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Display::Dashboard(d) => d.update(p),
     };
     let report = if args.resume {
-        uavsafe_nn::resume(&args.out, &source, None, &mut progress)
+        uavsafe_nn::resume(&args.out, &source, val_source.as_ref(), &mut progress)
     } else {
         uavsafe_nn::train(
             &config,
             &source,
-            None,
+            val_source.as_ref(),
             &args.out,
             &crate::revision(),
             &mut progress,
