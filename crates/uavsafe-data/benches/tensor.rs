@@ -69,6 +69,7 @@ fn projector() -> RadarProjector {
                 height_m: h,
                 u_px: uv[0],
                 v_px: uv[1],
+                reflector_height_m: 0.0,
             });
         }
     }

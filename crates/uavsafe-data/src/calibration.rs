@@ -2,11 +2,20 @@
 //! between radar detections (r, θ) at altitude h and image points give the homography M of eq. 9
 //! by normalised DLT ([`crate::homography`]).
 //!
-//! Sources: a user CSV `range_m,azimuth_rad,height_m,u_px,v_px`, or a calibration recording
-//! (the simulator writes one) with `reflector.csv` `t_us,x_m,y_m,u_px,v_px`: the true floor
-//! position of a corner reflector in the body frame (x right, y forward) and its image position;
-//! each row is matched to the detection of the radar frame nearest in time whose range is nearest
-//! the expected slant range (within [`REFLECTOR_GATE_M`]). The fit assumes a hovering drone: a row
+//! Sources: a user CSV `range_m,azimuth_rad,height_m,u_px,v_px[,reflector_height_m]`, or a
+//! calibration recording (the simulator writes one) with `reflector.csv`
+//! `t_us,x_m,y_m,u_px,v_px[,z_m]`: the true floor position of a corner reflector in the body frame
+//! (x right, y forward), the image position of that floor point and the reflector's height above
+//! the floor (a reflector on a stand; 0 when the column is absent); each row is matched to the
+//! detection of the radar frame nearest in time whose range is nearest the expected slant range
+//! (within [`REFLECTOR_GATE_M`]).
+//!
+//! The fit uses each reflector's known height: its ground depth is
+//! [`slant_depth`]`(r, θ, h_r, z)`, the formula the projector applies at run time with its prior
+//! height, and its image point is that of the floor point below it, where the projector puts the
+//! foot of a column. So M is unbiased whatever the run-time [`GroundDepth`] model (which is only
+//! stored in the calibration); with a floor-only model a reflector on a stand would otherwise be
+//! placed too far. The fit assumes a hovering drone: a row
 //! whose two altimeter samples either side (those its height is interpolated from) differ by more
 //! than [`HOVER_TOLERANCE_M`] is skipped (the drone is climbing or descending, so the height at the
 //! radar frame's time is not known well enough).
@@ -18,7 +27,7 @@ use uavsafe_sensors::camera::{Intrinsics, Mount};
 
 use crate::error::DataError;
 use crate::homography::{self, Homography};
-use crate::projection::RadarProjector;
+use crate::projection::{GroundDepth, RadarProjector, slant_depth};
 use crate::recording::Recording;
 use crate::tables::CsvRows;
 
@@ -35,12 +44,12 @@ pub const REFLECTOR_GATE_M: f64 = 0.54;
 /// calibration heights.
 pub const HOVER_TOLERANCE_M: f64 = 0.10;
 
-fn default_true() -> bool {
-    true
-}
-
-/// Contents of `calibration.toml`.
+/// Contents of `calibration.toml`. Files written before [`GroundDepth`] carry
+/// `slant_correction = true/false` instead of `[ground_depth]`; they load as
+/// `GroundDepth::from(slant_correction)` (absent: true), i.e. the default slant model or the
+/// paper's literal r·cosθ.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "CalibrationToml")]
 pub struct Calibration {
     /// Camera intrinsics (fx is the f of eq. 9).
     pub intrinsics: Intrinsics,
@@ -50,15 +59,55 @@ pub struct Calibration {
     pub reprojection_px_median: f64,
     /// Largest reprojection error, pixels.
     pub reprojection_px_max: f64,
-    /// Ground depth from slant range (see [`crate::projection`]).
-    #[serde(default = "default_true")]
-    pub slant_correction: bool,
-    /// Radar height above the camera used for the slant correction, metres.
-    #[serde(default)]
+    /// Radar height above the camera used for the slant range, metres.
     pub radar_dz_m: f64,
     /// Number of correspondences fitted.
-    #[serde(default)]
     pub correspondences: usize,
+    /// How the projector estimates ground depth at run time (see [`crate::projection`]).
+    pub ground_depth: GroundDepth,
+}
+
+/// `calibration.toml` as written, old (`slant_correction`) or new (`[ground_depth]`).
+#[derive(Deserialize)]
+struct CalibrationToml {
+    intrinsics: Intrinsics,
+    homography: Homography,
+    reprojection_px_median: f64,
+    reprojection_px_max: f64,
+    #[serde(default)]
+    slant_correction: Option<bool>,
+    #[serde(default)]
+    ground_depth: Option<GroundDepth>,
+    #[serde(default)]
+    radar_dz_m: f64,
+    #[serde(default)]
+    correspondences: usize,
+}
+
+impl TryFrom<CalibrationToml> for Calibration {
+    type Error = String;
+
+    fn try_from(t: CalibrationToml) -> Result<Self, String> {
+        let ground_depth = match (t.ground_depth, t.slant_correction) {
+            (Some(_), Some(_)) => {
+                return Err(
+                    "both `slant_correction` (old) and `[ground_depth]` given: expected one".into(),
+                );
+            }
+            (Some(g), None) => g,
+            (None, s) => GroundDepth::from(s.unwrap_or(true)),
+        };
+        ground_depth.validate()?;
+        Ok(Calibration {
+            intrinsics: t.intrinsics,
+            homography: t.homography,
+            reprojection_px_median: t.reprojection_px_median,
+            reprojection_px_max: t.reprojection_px_max,
+            radar_dz_m: t.radar_dz_m,
+            correspondences: t.correspondences,
+            ground_depth,
+        })
+    }
 }
 
 /// One radar/image correspondence.
@@ -70,10 +119,12 @@ pub struct Correspondence {
     pub azimuth_rad: f64,
     /// Camera (altimeter) height above the floor, metres.
     pub height_m: f64,
-    /// Image column of the floor point, pixels.
+    /// Image column of the floor point below the reflector, pixels.
     pub u_px: f64,
-    /// Image row of the floor point, pixels.
+    /// Image row of the floor point below the reflector, pixels.
     pub v_px: f64,
+    /// Height of the reflector (its phase centre) above the floor, metres.
+    pub reflector_height_m: f64,
 }
 
 impl Calibration {
@@ -110,19 +161,25 @@ impl Calibration {
             focal_px: self.intrinsics.fx,
             radar_dz_m: self.radar_dz_m,
             d_max_m,
-            slant_correction: self.slant_correction,
+            ground_depth: self.ground_depth,
         }
     }
 }
 
-/// Fits M to `corr` and measures the reprojection error. `context` names the source in errors.
+/// Fits M to `corr` (each reflector at its own height, see the module docs) and measures the
+/// reprojection error; `ground_depth` is the run-time model stored in the result (a `bool` is the
+/// old `slant_correction` switch, see [`GroundDepth::from`]). `context` names the source in errors.
 pub fn fit(
     corr: &[Correspondence],
     intrinsics: &Intrinsics,
     mount: &Mount,
-    slant_correction: bool,
+    ground_depth: impl Into<GroundDepth>,
     context: &str,
 ) -> Result<Calibration, DataError> {
+    let ground_depth = ground_depth.into();
+    ground_depth
+        .validate()
+        .map_err(|m| DataError::invalid(context, m))?;
     if corr.len() < MIN_CORRESPONDENCES {
         return Err(DataError::invalid(
             context,
@@ -137,7 +194,7 @@ pub fn fit(
         focal_px: intrinsics.fx,
         radar_dz_m: mount.radar_offset_m[2],
         d_max_m: 1.0,
-        slant_correction,
+        ground_depth,
     };
     let mut src = Vec::with_capacity(corr.len());
     let mut dst = Vec::with_capacity(corr.len());
@@ -148,7 +205,20 @@ pub fn fit(
                 format!("correspondence {c:?}: expected height_m > 0"),
             ));
         }
-        let (d, x) = proj.floor_point(c.range_m, c.azimuth_rad, c.height_m);
+        if !(c.reflector_height_m >= 0.0 && c.reflector_height_m.is_finite()) {
+            return Err(DataError::invalid(
+                context,
+                format!("correspondence {c:?}: expected reflector_height_m >= 0"),
+            ));
+        }
+        // The run-time floor point, with the reflector's true height in place of the prior.
+        let d = slant_depth(
+            c.range_m,
+            c.azimuth_rad,
+            c.height_m + proj.radar_dz_m,
+            c.reflector_height_m,
+        );
+        let x = c.range_m * c.azimuth_rad.sin();
         let q = proj.intermediate(d, x, c.height_m, 0.0);
         src.push([q[0] / q[2], q[1] / q[2]]);
         dst.push([c.u_px, c.v_px]);
@@ -175,15 +245,18 @@ pub fn fit(
         homography: proj.homography,
         reprojection_px_median: median,
         reprojection_px_max: *err.last().unwrap_or(&0.0),
-        slant_correction,
         radar_dz_m: proj.radar_dz_m,
         correspondences: corr.len(),
+        ground_depth,
     })
 }
 
-/// Reads a user CSV of correspondences (`range_m,azimuth_rad,height_m,u_px,v_px`).
+/// Reads a user CSV of correspondences (`range_m,azimuth_rad,height_m,u_px,v_px`, optionally
+/// `reflector_height_m`: without it every reflector is on the floor). `u_px, v_px` are the image
+/// of the floor point below the reflector.
 pub fn read_correspondences(path: &Path) -> Result<Vec<Correspondence>, DataError> {
     let mut rows = CsvRows::open(path, ["range_m", "azimuth_rad", "height_m", "u_px", "v_px"])?;
+    let z_col = rows.optional_column("reflector_height_m");
     let mut out = Vec::new();
     while let Some(line) = rows.next_row()? {
         out.push(Correspondence {
@@ -192,24 +265,28 @@ pub fn read_correspondences(path: &Path) -> Result<Vec<Correspondence>, DataErro
             height_m: rows.finite(line, 2)? as f64,
             u_px: rows.finite(line, 3)? as f64,
             v_px: rows.finite(line, 4)? as f64,
+            reflector_height_m: match z_col {
+                Some(c) => rows.finite_in(line, c)?,
+                None => 0.0,
+            },
         });
     }
     Ok(out)
 }
 
-/// Calibrates from a user CSV of correspondences.
+/// Calibrates from a user CSV of correspondences; `ground_depth` as in [`fit`].
 pub fn calibrate_from_csv(
     path: &Path,
     intrinsics: &Intrinsics,
     mount: &Mount,
-    slant_correction: bool,
+    ground_depth: impl Into<GroundDepth>,
 ) -> Result<Calibration, DataError> {
     let corr = read_correspondences(path)?;
     fit(
         &corr,
         intrinsics,
         mount,
-        slant_correction,
+        ground_depth,
         &path.display().to_string(),
     )
 }
@@ -227,6 +304,7 @@ pub fn reflector_correspondences(
         });
     }
     let mut rows = CsvRows::open(&path, ["t_us", "x_m", "y_m", "u_px", "v_px"])?;
+    let z_col = rows.optional_column("z_m");
     let off = rec.meta().mount.radar_offset_m;
     let period = (1e6 / rec.meta().radar.frame_rate_hz) as i64;
     let (mut out, mut warnings) = (Vec::new(), Vec::new());
@@ -234,6 +312,10 @@ pub fn reflector_correspondences(
         let t: i64 = rows.field(line, 0)?;
         let (x, y) = (rows.finite(line, 1)? as f64, rows.finite(line, 2)? as f64);
         let (u, v) = (rows.finite(line, 3)? as f64, rows.finite(line, 4)? as f64);
+        let z = match z_col {
+            Some(c) => rows.finite_in(line, c)?,
+            None => 0.0,
+        };
         let Some(h) = rec.altimeter().height_at(t) else {
             warnings.push(format!(
                 "{}:{line}: no altitude; row skipped",
@@ -250,8 +332,8 @@ pub fn reflector_correspondences(
             ));
             continue;
         }
-        let hr = h + off[2];
-        let expected = ((x - off[0]).powi(2) + (y - off[1]).powi(2) + hr * hr).sqrt();
+        let dz = h + off[2] - z;
+        let expected = ((x - off[0]).powi(2) + (y - off[1]).powi(2) + dz * dz).sqrt();
         let dets = rec.detections();
         let i = dets.partition_point(|d| d.t_us < t);
         let mut frame_t = None;
@@ -280,6 +362,7 @@ pub fn reflector_correspondences(
                 height_m: h,
                 u_px: u,
                 v_px: v,
+                reflector_height_m: z,
             }),
             None => warnings.push(format!(
                 "{}:{line}: no detection within {REFLECTOR_GATE_M} m of the expected range {expected:.2} m; row skipped",
@@ -290,11 +373,11 @@ pub fn reflector_correspondences(
     Ok((out, warnings))
 }
 
-/// Calibrates from a calibration recording folder (with `reflector.csv`). Returns the calibration
-/// and the warnings of unmatched rows.
+/// Calibrates from a calibration recording folder (with `reflector.csv`); `ground_depth` as in
+/// [`fit`]. Returns the calibration and the warnings of unmatched rows.
 pub fn calibrate_from_recording(
     dir: &Path,
-    slant_correction: bool,
+    ground_depth: impl Into<GroundDepth>,
 ) -> Result<(Calibration, Vec<String>), DataError> {
     let rec = Recording::open(dir)?;
     let (corr, warnings) = reflector_correspondences(&rec)?;
@@ -302,7 +385,7 @@ pub fn calibrate_from_recording(
         &corr,
         &rec.meta().intrinsics,
         &rec.meta().mount,
-        slant_correction,
+        ground_depth,
         &dir.join(REFLECTOR_FILE).display().to_string(),
     )?;
     Ok((cal, warnings))

@@ -44,6 +44,7 @@ pub struct CsvRows<const N: usize> {
     reader: csv::Reader<BufReader<File>>,
     index: [usize; N],
     names: [&'static str; N],
+    header: csv::StringRecord,
     record: csv::StringRecord,
     last_t: Option<i64>,
 }
@@ -86,6 +87,7 @@ impl<const N: usize> CsvRows<N> {
             reader,
             index,
             names,
+            header,
             record: csv::StringRecord::new(),
             last_t: None,
         })
@@ -156,6 +158,36 @@ impl<const N: usize> CsvRows<N> {
             ));
         }
         Ok(v)
+    }
+
+    /// Header position of the optional column `name` (`None`: the file has no such column); read
+    /// its values with [`CsvRows::finite_in`].
+    pub fn optional_column(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name)
+    }
+
+    /// Parses the field at header position `col` (from [`CsvRows::optional_column`]) of the current
+    /// row (on `line`) as a finite `f64`; a missing value is an error.
+    pub fn finite_in(&self, line: u64, col: usize) -> Result<f64, DataError> {
+        let name = self.header.get(col).unwrap_or("?");
+        let Some(v) = self.record.get(col) else {
+            return Err(DataError::parse(
+                &self.path,
+                line,
+                format!(
+                    "row has {} fields, no value for column `{name}`",
+                    self.record.len()
+                ),
+            ));
+        };
+        match v.parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => Err(DataError::parse(
+                &self.path,
+                line,
+                format!("column `{name}` = {v:?}: expected a finite number"),
+            )),
+        }
     }
 
     /// Checks that `t` does not go back in time from the previous row.

@@ -1,9 +1,11 @@
 //! Radar projection against a known camera: synthetic corner-reflector correspondences at heights
 //! 1–2.5 m → DLT → a detection's floor point must land where the camera sees that floor point, at
-//! every altitude in 1–2.5 m (the point of eq. 9: one homography for all heights).
+//! every altitude in 1–2.5 m (the point of eq. 9: one homography for all heights); a reflector
+//! above the floor (a person's torso, a reflector on a stand) with the ground-depth model's height
+//! prior, in the fit with its true height.
 
 use uavsafe_data::calibration::{Correspondence, fit};
-use uavsafe_data::projection::COLUMN_HEIGHT_M;
+use uavsafe_data::projection::{COLUMN_HEIGHT_M, GroundDepth};
 use uavsafe_sensors::Detection;
 use uavsafe_sensors::camera::{Intrinsics, Mount};
 
@@ -45,6 +47,7 @@ fn correspondences(k: &Intrinsics, m: &Mount) -> Vec<Correspondence> {
                 height_m: h,
                 u_px: uv[0],
                 v_px: uv[1],
+                reflector_height_m: 0.0,
             });
         }
     }
@@ -55,7 +58,15 @@ fn correspondences(k: &Intrinsics, m: &Mount) -> Vec<Correspondence> {
 fn floor_point_lands_where_the_camera_sees_it_at_every_altitude() {
     let k = Intrinsics::default();
     let m = mount();
-    let cal = fit(&correspondences(&k, &m), &k, &m, true, "synthetic").unwrap();
+    let cal = fit(
+        &correspondences(&k, &m),
+        &k,
+        &m,
+        GroundDepth::FLOOR,
+        "synthetic",
+    )
+    .unwrap();
+    // The test points are on the floor: the floor prior is exact for them.
     let proj = cal.projector(9.11);
     let mut errs = Vec::new();
     let mut top_errs = Vec::new();
@@ -112,7 +123,7 @@ fn literal_cos_depth_misplaces_points_when_the_radar_is_high() {
     let m = mount();
     let cal = fit(&correspondences(&k, &m), &k, &m, true, "synthetic").unwrap();
     let mut literal = cal.projector(9.11);
-    literal.slant_correction = false;
+    literal.ground_depth = GroundDepth::Literal;
     let p = [0.0, 4.0, -2.5];
     let want = m.project_body(&k, p).unwrap();
     let (r, az) = radar_of(&m, p);
@@ -143,7 +154,14 @@ fn too_few_correspondences_is_a_clear_error() {
 fn columns_are_drawn_one_pixel_wide_nearer_wins() {
     let k = Intrinsics::default();
     let m = mount();
-    let cal = fit(&correspondences(&k, &m), &k, &m, true, "synthetic").unwrap();
+    let cal = fit(
+        &correspondences(&k, &m),
+        &k,
+        &m,
+        GroundDepth::FLOOR,
+        "synthetic",
+    )
+    .unwrap();
     let proj = cal.projector(9.11);
     let h = 1.8;
     let det = |p: [f64; 3]| {
@@ -186,4 +204,131 @@ fn columns_are_drawn_one_pixel_wide_nearer_wins() {
         .collect();
     assert_eq!(touched.len(), 1, "{touched:?}");
     assert!(img.iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v)));
+}
+
+fn detection(r: f64, az: f64) -> Detection {
+    Detection {
+        t_us: 0,
+        frame: 0,
+        range_m: r as f32,
+        azimuth_rad: az as f32,
+        doppler_mps: 1.0,
+        snr_db: 20.0,
+    }
+}
+
+#[test]
+fn a_raised_reflector_stands_on_its_floor_point_with_its_height_as_prior() {
+    // A torso 1 m above the floor, 1–7 m ahead, also closer than the drone is high: with the
+    // reflector-height prior equal to its height, the column's foot is the floor point below it
+    // (where the camera sees that floor point) and the depth is its true ground depth; the floor
+    // prior subtracts the whole altitude from the slant range and drops the near ones (D = 0).
+    let k = Intrinsics::default();
+    let m = mount();
+    let z = 1.0;
+    let cal = fit(
+        &correspondences(&k, &m),
+        &k,
+        &m,
+        GroundDepth::Slant {
+            reflector_height_m: z,
+        },
+        "synthetic",
+    )
+    .unwrap();
+    let proj = cal.projector(9.11);
+    let mut floor = proj;
+    floor.ground_depth = GroundDepth::FLOOR;
+    let (mut worst, mut n, mut n_seen) = (0.0f64, 0, 0);
+    let (mut floor_dropped, mut expect_dropped) = (0, 0);
+    for h in [0.9, 1.5, 2.0, 2.6] {
+        for (x, y) in [(0.3, 1.0), (-0.6, 1.6), (1.0, 2.5), (-1.5, 4.0), (2.5, 6.8)] {
+            let (r, az) = radar_of(&m, [x, y, -h + z]);
+            let c = proj.project(&detection(r, az), h).unwrap();
+            // Feet below the image are not compared: there M extrapolates far from the
+            // calibration spots, and the radar's 3 cm forward offset, which eq. 9's plane-to-plane
+            // map cannot hold exactly, weighs more the nearer the point.
+            if let Some(want) = m.project_body(&k, [x, y, -h]).filter(|uv| k.contains(*uv)) {
+                worst = worst.max((c.u - want[0]).hypot(c.v_floor - want[1]));
+                n_seen += 1;
+            }
+            assert!(
+                (c.depth_m - (y - m.radar_offset_m[1])).abs() < 1e-6,
+                "h {h} ({x}, {y}): depth {}",
+                c.depth_m
+            );
+            let (d_floor, _) = floor.floor_point(r, az, h);
+            floor_dropped += (d_floor == 0.0) as usize;
+            // The floor prior takes r² − X² = D² + (h_r − z)² for h_r²: nothing is left of it
+            // when D² < h_r² − (h_r − z)².
+            let (hr, d) = (h + m.radar_offset_m[2], y - m.radar_offset_m[1]);
+            expect_dropped += (d * d < hr * hr - (hr - z) * (hr - z)) as usize;
+            n += 1;
+        }
+    }
+    println!(
+        "torso prior: worst foot error {worst:.3} px over {n_seen} feet in view; floor prior \
+         dropped {floor_dropped}/{n}"
+    );
+    assert!(n_seen >= 10, "{n_seen}");
+    assert!(worst < 3.0, "worst foot error {worst} px");
+    assert_eq!(floor_dropped, expect_dropped);
+    assert!(floor_dropped >= 4, "{floor_dropped}");
+}
+
+#[test]
+fn the_fit_uses_each_reflectors_true_height() {
+    // Reflectors on stands 0.3–0.9 m high: with their heights the fit recovers M (floor points at
+    // unseen altitudes land within a few pixels); taken as floor reflectors, they are placed too
+    // far and M comes out wrong by many pixels. The run-time model does not change M.
+    let k = Intrinsics::default();
+    let m = mount();
+    let mut raised = correspondences(&k, &m);
+    for (i, c) in raised.iter_mut().enumerate() {
+        let z = 0.3 + 0.1 * (i % 7) as f64;
+        // Same floor spot and pixel; the radar sees the reflector z above it.
+        let (x, y) = floor_spot(&m, c);
+        let (r, az) = radar_of(&m, [x, y, -c.height_m + z]);
+        c.range_m = r;
+        c.azimuth_rad = az;
+        c.reflector_height_m = z;
+    }
+    let good = fit(&raised, &k, &m, GroundDepth::FLOOR, "raised").unwrap();
+    let literal = fit(&raised, &k, &m, GroundDepth::Literal, "raised").unwrap();
+    assert_eq!(good.homography, literal.homography);
+    assert_eq!(literal.ground_depth, GroundDepth::Literal);
+    let mut ignored = raised.clone();
+    ignored.iter_mut().for_each(|c| c.reflector_height_m = 0.0);
+    let biased = fit(&ignored, &k, &m, GroundDepth::FLOOR, "ignored").unwrap();
+    let worst = |cal: &uavsafe_data::Calibration| {
+        let proj = cal.projector(9.11);
+        let mut w = 0.0f64;
+        for h in [1.2, 1.8, 2.4] {
+            for (x, y) in [(-1.8, 3.9), (0.3, 4.3), (1.5, 4.8), (2.4, 7.3)] {
+                let want = m.project_body(&k, [x, y, -h]).unwrap();
+                let (r, az) = radar_of(&m, [x, y, -h]);
+                let c = proj.project(&detection(r, az), h).unwrap();
+                w = w.max((c.u - want[0]).hypot(c.v_floor - want[1]));
+            }
+        }
+        w
+    };
+    let (w_good, w_biased) = (worst(&good), worst(&biased));
+    println!(
+        "raised reflectors: worst floor error {w_good:.3} px with their heights, {w_biased:.2} px \
+         taken as floor reflectors (fit median {:.3} vs {:.2} px)",
+        good.reprojection_px_median, biased.reprojection_px_median
+    );
+    assert!(w_good < 3.0, "{w_good}");
+    assert!(w_biased > 10.0, "{w_biased}");
+}
+
+/// The body-frame floor spot (x, y) of a floor-reflector correspondence built by
+/// [`correspondences`].
+fn floor_spot(m: &Mount, c: &Correspondence) -> (f64, f64) {
+    let o = m.radar_offset_m;
+    let x = c.range_m * c.azimuth_rad.sin();
+    let dz = -c.height_m - o[2];
+    let y = (c.range_m * c.range_m - x * x - dz * dz).sqrt();
+    (x + o[0], y + o[1])
 }

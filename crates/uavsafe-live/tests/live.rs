@@ -51,6 +51,7 @@ fn calibration(k: &Intrinsics, m: &Mount) -> Calibration {
                 height_m: h,
                 u_px: uv[0],
                 v_px: uv[1],
+                reflector_height_m: 0.0,
             });
         }
     }

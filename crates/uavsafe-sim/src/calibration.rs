@@ -1,11 +1,14 @@
-//! The calibration recording: a corner reflector (high RCS, static) placed in turn at known floor
-//! spots in front of a drone hovering still at several heights, so that `uavsafe calibrate` can fit
+//! The calibration recording: a corner reflector (high RCS, static) on a stand
+//! [`REFLECTOR_HEIGHT_M`] high, placed in turn over known floor spots in front of a drone hovering
+//! still at several heights, so that `uavsafe calibrate` can fit
 //! the radar → image homography (paper §IV-A). For this recording only the radar's Doppler threshold
 //! is disabled (`v_min = 0`, recorded in `recording.toml`): the reflector is static and the drone
 //! hovers, so the paper's v_min = 0.36 m/s would reject it. The hall is empty and its walls carry no
 //! reflectors, so the reflector is the only strong target. Next to the recording, `reflector.csv`
-//! gives per radar frame the reflector's true floor position in the body frame and its pixel
-//! position through the simulated camera: `t_us,x_m,y_m,u_px,v_px`.
+//! gives per radar frame the reflector's true floor position in the body frame, the pixel position
+//! of that floor point through the simulated camera and the reflector's height above the floor:
+//! `t_us,x_m,y_m,u_px,v_px,z_m` (the fit needs the height: the radar measures the slant range to
+//! the reflector, not to its floor point).
 
 use std::io::Write;
 use std::path::Path;
@@ -40,6 +43,9 @@ pub const SPOTS_M: [(f64, f64); 6] = [
 ];
 /// Radar cross-section of the corner reflector, m² (a trihedral with ~9 cm edges at 79 GHz).
 pub const REFLECTOR_RCS_M2: f64 = 10.0;
+/// Height of the reflector's phase centre above the floor, metres (on a stand, as a tripod holds
+/// one; below the lowest drone height, so the radar looks down on it at every height).
+pub const REFLECTOR_HEIGHT_M: f64 = 0.5;
 
 /// Shifts all timestamps and frame numbers of one segment.
 struct OffsetSink<'a> {
@@ -123,6 +129,8 @@ pub struct ReflectorRow {
     pub u_px: f64,
     /// Image row of that floor point.
     pub v_px: f64,
+    /// Height of the reflector above that floor point, metres.
+    pub z_m: f64,
 }
 
 /// Runs the calibration plan (every height × spot for `hold_s` seconds each) into `sink`; returns
@@ -146,12 +154,23 @@ pub fn run_calibration(
         for &(x, y) in &SPOTS_M {
             let mut world = World::hall(-15.0, -10.0, 15.0, 30.0, 6.0, 77);
             let steel = world.add_material(Material::plain([0.8, 0.8, 0.82]));
-            world.add_box([x - 0.1, y - 0.1, 0.0], [x + 0.1, y + 0.1, 0.15], steel);
+            let z = REFLECTOR_HEIGHT_M;
+            // The stand, then the reflector around its phase centre.
+            world.add_box(
+                [x - 0.02, y - 0.02, 0.0],
+                [x + 0.02, y + 0.02, z - 0.075],
+                steel,
+            );
+            world.add_box(
+                [x - 0.1, y - 0.1, z - 0.075],
+                [x + 0.1, y + 0.1, z + 0.075],
+                steel,
+            );
             let setup = Setup {
                 world,
                 drone: DroneTrajectory::steady([0.0, 0.0, h], 0.0, 0.0),
                 walker: None,
-                extra_targets: vec![([x, y, 0.0], REFLECTOR_RCS_M2)],
+                extra_targets: vec![([x, y, z], REFLECTOR_RCS_M2)],
             };
             let dt_us = k as i64 * hold_us;
             let mut off = OffsetSink {
@@ -177,6 +196,7 @@ pub fn run_calibration(
                     y_m: y,
                     u_px: uv[0],
                     v_px: uv[1],
+                    z_m: z,
                 });
             }
             total.duration_s += s.duration_s;
@@ -228,12 +248,12 @@ pub fn simulate_calibration(
         source,
     };
     let mut f = std::io::BufWriter::new(std::fs::File::create(&path).map_err(io)?);
-    writeln!(f, "t_us,x_m,y_m,u_px,v_px").map_err(io)?;
+    writeln!(f, "t_us,x_m,y_m,u_px,v_px,z_m").map_err(io)?;
     for r in &rows {
         writeln!(
             f,
-            "{},{:.4},{:.4},{:.3},{:.3}",
-            r.t_us, r.x_m, r.y_m, r.u_px, r.v_px
+            "{},{:.4},{:.4},{:.3},{:.3},{:.4}",
+            r.t_us, r.x_m, r.y_m, r.u_px, r.v_px, r.z_m
         )
         .map_err(io)?;
     }

@@ -1,9 +1,10 @@
-//! The calibration recording: with the Doppler threshold disabled, the static corner reflector under
-//! the hovering drone is detected at its true slant range and azimuth at every height and spot, and
-//! the reflector rows give its true pixel through the camera model.
+//! The calibration recording: with the Doppler threshold disabled, the static corner reflector on
+//! its stand under the hovering drone is detected at its true slant range and azimuth at every
+//! height and spot, and the reflector rows give its height and the true pixel of its floor point
+//! through the camera model.
 
 use uavsafe_sensors::camera::Intrinsics;
-use uavsafe_sim::calibration::{HEIGHTS_M, SPOTS_M, run_calibration};
+use uavsafe_sim::calibration::{HEIGHTS_M, REFLECTOR_HEIGHT_M, SPOTS_M, run_calibration};
 use uavsafe_sim::sink::MemorySink;
 use uavsafe_sim::{SimConfig, SimOptions};
 
@@ -36,10 +37,12 @@ fn reflector_is_detected_where_it_stands_at_every_height() {
     for (k, seg) in rows.chunks(3).enumerate() {
         let h = HEIGHTS_M[k / SPOTS_M.len()];
         let (x, y) = SPOTS_M[k % SPOTS_M.len()];
-        let r_true = (x * x + y * y + h * h).sqrt();
+        // The default mount has the radar at the camera, which is at the drone's height.
+        let z = REFLECTOR_HEIGHT_M;
+        let r_true = (x * x + y * y + (h - z) * (h - z)).sqrt();
         let az_true = x.atan2(y);
         for row in seg {
-            assert_eq!((row.x_m, row.y_m), (x, y));
+            assert_eq!((row.x_m, row.y_m, row.z_m), (x, y, z));
             // The floor point projects inside the full-size image.
             assert!(
                 row.u_px > 0.0 && row.u_px < 346.0 && row.v_px > 0.0 && row.v_px < 260.0,
