@@ -154,3 +154,34 @@ fn peer_seconds(
         .parse::<f64>()
         .map_err(|_| peer_err(format!("expected elapsed seconds on stdout, got {text:?}")))
 }
+
+/// Times a paired block bootstrap of `arms` arms × `seeds` seeds on `frames` synthetic frames
+/// (recordings of 600 frames, default blocks of 30) with `resamples` resamples; returns the
+/// seconds it took and the (arm, seed, frame) visits per second over all resamples.
+pub fn bench_bootstrap(
+    frames: usize,
+    arms: usize,
+    seeds: usize,
+    resamples: usize,
+) -> Result<(f64, f64), EvalError> {
+    let (_, truths) = synthetic_frames(frames, 0);
+    let runs: Vec<Vec<Prediction>> = (0..arms * seeds)
+        .map(|k| synthetic_frames(frames, 1 + k as u64).0)
+        .collect();
+    let arm_list: Vec<crate::bootstrap::Arm<'_>> = (0..arms)
+        .map(|a| crate::bootstrap::Arm {
+            name: format!("arm {a}"),
+            seeds: (0..seeds).map(|s| runs[a * seeds + s].as_slice()).collect(),
+        })
+        .collect();
+    let recordings: Vec<usize> = (0..frames).map(|i| i / 600).collect();
+    let config = crate::bootstrap::BootstrapConfig {
+        resamples,
+        ..Default::default()
+    };
+    let start = Instant::now();
+    let r = crate::bootstrap::bootstrap("bench", &truths, &recordings, &arm_list, &config)?;
+    let secs = start.elapsed().as_secs_f64().max(1e-9);
+    std::hint::black_box(r);
+    Ok((secs, (arms * seeds * frames * resamples) as f64 / secs))
+}

@@ -60,6 +60,14 @@ pub enum EvalError {
         /// The offending value.
         value: f64,
     },
+    /// A bootstrap was asked of inconsistent arms, frames or settings.
+    #[error("{context}: bootstrap: {message}")]
+    Bootstrap {
+        /// Which frame set or comparison.
+        context: String,
+        /// What was inconsistent.
+        message: String,
+    },
     /// An RGB image buffer whose size does not match its width and height.
     #[error(
         "{path}: RGB buffer holds {len} bytes; expected width {width} x height {height} x 3 = {expected}"

@@ -2,9 +2,9 @@
 //!
 //! Peak F1 and AP of a run are those of its pooled curve (the test frames of all folds
 //! concatenated); [`Results::peak_f1`] aggregates them over seeds, [`Results::fold_peak_f1`] over
-//! every (seed, fold) pair. The report compares relative gains with the paper's, using the
-//! cross-fusion model named by [`Results::fusion_model`] (default `saul`); single-modality models
-//! are read at sensor set `all`.
+//! every (seed, fold) pair. Intervals ([`Results::peak_f1_ci95`], [`Results::claims`]) come from
+//! the paired block bootstrap of [`crate::bootstrap`]; which comparisons are claims, and what the
+//! PR figures ([`Results::figures`]) show, is the caller's to say.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -13,10 +13,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::aggregate::{MeanStd, relative_gain_pct};
+use crate::aggregate::MeanStd;
+use crate::bootstrap::{BootstrapConfig, Claim, Verdict};
 use crate::error::EvalError;
 use crate::folds::{FoldEvaluation, Summary};
-use crate::plot::{Labels, PlotCurve, PlotStyle, plot_pr_curves_png_svg};
+use crate::plot::{BandCurve, GridStyle, Labels, Panel, SeedBand, plot_pr_grid_png_svg};
 use crate::pr::PrCurve;
 
 /// Model names in report order: the paper's two curricula, then the architecture ablations.
@@ -112,16 +113,44 @@ mod nan_as_null {
     }
 }
 
+/// A figure of PR panels: one panel per sensor set, in each one curve per model (the median over
+/// seeds, with the seeds' range as a band).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PrFigure {
+    /// Written as `<stem>.png` and `<stem>.svg` next to the report.
+    pub stem: String,
+    /// Title.
+    pub title: String,
+    /// Models drawn, in order; empty = every model of the runs.
+    #[serde(default)]
+    pub models: Vec<String>,
+    /// Sensor sets (and conditions), one panel each, in order; empty = every one of the runs.
+    #[serde(default)]
+    pub sensors: Vec<String>,
+}
+
+/// The figure drawn when [`Results::figures`] is empty: every model in every sensor set.
+pub const DEFAULT_FIGURE_STEM: &str = "pr_sensor_sets";
+
 /// Everything an experiment measured; serialised as results.json.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Results {
     /// Wall-clock time of the whole experiment, seconds.
     pub wall_s: f64,
-    /// Model that stands for cross-fusion in the architecture comparisons.
-    #[serde(default = "default_fusion_model")]
-    pub fusion_model: String,
     /// Pooled peak F1 per model and sensor set, over seeds.
     pub peak_f1: Table<MeanStd>,
+    /// 95 % interval of each pooled peak F1 (mean over seeds) from the paired block bootstrap.
+    #[serde(default)]
+    pub peak_f1_ci95: Table<[f64; 2]>,
+    /// Published comparisons tested against the bootstrap.
+    #[serde(default)]
+    pub claims: Vec<Claim>,
+    /// How the intervals were resampled; `None` when there are none.
+    #[serde(default)]
+    pub bootstrap: Option<BootstrapConfig>,
+    /// PR figures to draw; empty = one figure of every model in every sensor set.
+    #[serde(default)]
+    pub figures: Vec<PrFigure>,
     /// Pooled average precision per model and sensor set, over seeds.
     pub ap: Table<MeanStd>,
     /// Per-fold peak F1 per model and sensor set, over every (seed, fold).
@@ -151,10 +180,6 @@ pub struct Results {
     /// of the training frames): the floor a trained model must clear.
     #[serde(default)]
     pub prior_peak_f1: Option<f64>,
-}
-
-fn default_fusion_model() -> String {
-    "saul".to_owned()
 }
 
 impl Results {
@@ -187,8 +212,11 @@ impl Results {
         };
         Ok(Self {
             wall_s,
-            fusion_model: default_fusion_model(),
             peak_f1: table("peak F1", f1)?,
+            peak_f1_ci95: Table::new(),
+            claims: Vec::new(),
+            bootstrap: None,
+            figures: Vec::new(),
             ap: table("AP", ap)?,
             fold_peak_f1: table("per-fold peak F1", fold_f1)?,
             runs,
@@ -224,172 +252,6 @@ impl Results {
             source,
         })
     }
-
-    fn mean_f1(&self, model: &str, sensors: &str) -> Option<f64> {
-        self.peak_f1.get(model)?.get(sensors).map(|m| m.mean)
-    }
-
-    /// The curve plotted for (model, sensors): the pooled curve of its lowest seed.
-    fn curve(&self, model: &str, sensors: &str) -> Option<&RunResult> {
-        self.runs
-            .iter()
-            .filter(|r| r.model == model && r.sensors == sensors)
-            .min_by_key(|r| r.seed)
-    }
-}
-
-/// A relative gain the paper reports, and ours.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct GainComparison {
-    /// What is compared.
-    pub what: String,
-    /// One word or two: "agrees", "opposite sign", "smaller", "larger", "not measured".
-    pub kind: &'static str,
-    /// Our gain in %, `None` when a figure is missing or the baseline is 0.
-    pub ours_pct: Option<f64>,
-    /// The paper's gain in %.
-    pub paper_pct: f64,
-    /// Plain-words verdict.
-    pub verdict: String,
-}
-
-/// Whether a sensor-set key is an ablation of sensors ("all" or a combination of rgb_fault,
-/// no_dvs, no_radar), as opposed to a condition such as low light.
-pub fn is_sensor_combination(key: &str) -> bool {
-    if key == "all" {
-        return true;
-    }
-    let mut rest = key;
-    while !rest.is_empty() {
-        let Some(tail) = ["rgb_fault", "no_dvs", "no_radar"]
-            .iter()
-            .find_map(|t| rest.strip_prefix(t))
-        else {
-            return false;
-        };
-        rest = tail.strip_prefix('_').unwrap_or(tail);
-        if tail.starts_with('_') && rest.is_empty() {
-            return false;
-        }
-    }
-    true
-}
-
-/// Our relative gains beside the paper's five (DESIGN.md §8).
-pub fn gain_comparisons(r: &Results) -> Vec<GainComparison> {
-    let fusion = r.fusion_model.as_str();
-    let mut out = Vec::new();
-
-    let combos: Vec<&String> = r
-        .peak_f1
-        .get("saul")
-        .map(|s| {
-            s.keys()
-                .filter(|k| is_sensor_combination(k) && r.mean_f1("blackin", k).is_some())
-                .collect()
-        })
-        .unwrap_or_default();
-    let gains: Vec<f64> = combos
-        .iter()
-        .filter_map(|k| relative_gain_pct(r.mean_f1("saul", k)?, r.mean_f1("blackin", k)?))
-        .collect();
-    let avg = (!gains.is_empty() && gains.len() == combos.len())
-        .then(|| gains.iter().sum::<f64>() / gains.len() as f64);
-    let names: Vec<&str> = combos.iter().map(|s| s.as_str()).collect();
-    out.push(compare(
-        format!(
-            "SAUL vs BlackIn, mean over sensor combinations ({})",
-            if names.is_empty() {
-                "none measured".to_owned()
-            } else {
-                names.join(", ")
-            }
-        ),
-        "SAUL",
-        "BlackIn",
-        avg,
-        15.0,
-    ));
-    let pair = |a: &str, sa: &str, b: &str, sb: &str| {
-        relative_gain_pct(r.mean_f1(a, sa)?, r.mean_f1(b, sb)?)
-    };
-    out.push(compare(
-        "SAUL vs BlackIn under RGB fault".to_owned(),
-        "SAUL",
-        "BlackIn",
-        pair("saul", "rgb_fault", "blackin", "rgb_fault"),
-        17.0,
-    ));
-    for (other, paper, what) in [
-        ("early_fusion", 21.0, "cross-fusion vs early fusion"),
-        ("rgb_only", 21.0, "fusion vs RGB only"),
-        ("dvs_only", 37.0, "fusion vs DVS only"),
-    ] {
-        out.push(compare(
-            format!(
-                "{what} ({} vs {}, all sensors)",
-                display_model(fusion),
-                display_model(other)
-            ),
-            &display_model(fusion),
-            &display_model(other),
-            pair(fusion, "all", other, "all"),
-            paper,
-        ));
-    }
-    out
-}
-
-fn compare(what: String, a: &str, b: &str, ours: Option<f64>, paper: f64) -> GainComparison {
-    let (kind, verdict) = match ours {
-        None => (
-            "not measured",
-            format!("not measured: a peak F1 of {a} or {b} is missing (or {b}'s is 0)."),
-        ),
-        Some(g) if g <= 0.0 => (
-            "opposite sign",
-            format!(
-                "here {a} does not beat {b} ({}), where the paper reports {}.",
-                pct(g),
-                pct0(paper)
-            ),
-        ),
-        Some(g) if g < 0.5 * paper => (
-            "smaller",
-            format!(
-                "{a} beats {b} by {}, less than half the paper's {}.",
-                pct(g),
-                pct0(paper)
-            ),
-        ),
-        Some(g) if g > 2.0 * paper => (
-            "larger",
-            format!(
-                "{a} beats {b} by {}, more than twice the paper's {}.",
-                pct(g),
-                pct0(paper)
-            ),
-        ),
-        Some(g) => (
-            "agrees",
-            format!(
-                "{a} beats {b} by {}, as the paper's {}.",
-                pct(g),
-                pct0(paper)
-            ),
-        ),
-    };
-    GainComparison {
-        what,
-        kind,
-        ours_pct: ours,
-        paper_pct: paper,
-        verdict,
-    }
-}
-
-fn pct(g: f64) -> String {
-    format!("{g:+.1} %")
 }
 
 fn pct0(g: f64) -> String {
@@ -443,7 +305,8 @@ fn cell(m: &MeanStd) -> String {
     }
 }
 
-fn table_md(out: &mut String, t: &Table<MeanStd>) {
+/// A table of `t`, each cell followed by its interval in `ci` where there is one.
+fn table_md(out: &mut String, t: &Table<MeanStd>, ci: &Table<[f64; 2]>) {
     let models = ordered(t.keys(), &MODELS);
     let sensors = ordered(t.values().flat_map(|s| s.keys()), &SENSOR_SETS);
     out.push_str("| Model |");
@@ -458,7 +321,11 @@ fn table_md(out: &mut String, t: &Table<MeanStd>) {
         for s in &sensors {
             match t.get(m).and_then(|row| row.get(s)) {
                 Some(v) => {
-                    let _ = write!(out, " {} |", cell(v));
+                    let _ = write!(out, " {}", cell(v));
+                    if let Some([lo, hi]) = ci.get(m).and_then(|row| row.get(s)) {
+                        let _ = write!(out, " [{lo:.3}, {hi:.3}]");
+                    }
+                    out.push_str(" |");
                 }
                 None => out.push_str(" – |"),
             }
@@ -467,71 +334,93 @@ fn table_md(out: &mut String, t: &Table<MeanStd>) {
     }
 }
 
-/// Plots the PR figures of the paper's Figs. 6–7 into `dir`; returns (file stem, title, labels).
+/// A model's legend label, its band over seeds and its colour index.
+type LabelledBand = (String, SeedBand, usize);
+
+/// Draws each of [`Results::figures`] (or the default figure) into `dir` from the stored curves
+/// of the runs; returns (file stem, title, labels) of each figure drawn. A model keeps its colour
+/// in every figure.
 fn write_plots(dir: &Path, r: &Results) -> Result<Vec<(String, String, Labels)>, EvalError> {
-    let sensors = ordered(r.runs.iter().map(|x| &x.sensors), &SENSOR_SETS);
-    let fusion = r.fusion_model.as_str();
-    // (model, sensors, colour, dashed) per curve.
-    type Wanted<'a> = Vec<(&'a str, &'a str, usize, bool)>;
-    let figures: [(&str, String, Wanted<'_>); 2] = [
-        (
-            "pr_curriculum",
-            "SAUL vs BlackIn under sensor ablation (IoU 0.5)".to_owned(),
-            ["saul", "blackin"]
-                .iter()
-                .flat_map(|m| {
-                    sensors
-                        .iter()
-                        .enumerate()
-                        .map(move |(i, s)| (*m, s.as_str(), i, *m == "blackin"))
-                })
-                .collect(),
-        ),
-        (
-            "pr_architecture",
-            "Cross-fusion vs early fusion and single modalities (IoU 0.5)".to_owned(),
-            [fusion, "early_fusion", "rgb_only", "dvs_only"]
-                .iter()
-                .enumerate()
-                .map(|(i, m)| (*m, "all", i, false))
-                .collect(),
-        ),
-    ];
-    let style = PlotStyle::default();
+    let all_models = ordered(r.runs.iter().map(|x| &x.model), &MODELS);
+    let all_sensors = ordered(r.runs.iter().map(|x| &x.sensors), &SENSOR_SETS);
+    let default = [PrFigure {
+        stem: DEFAULT_FIGURE_STEM.to_owned(),
+        title: "Precision–recall per sensor set".to_owned(),
+        models: Vec::new(),
+        sensors: Vec::new(),
+    }];
+    let figures = if r.figures.is_empty() {
+        &default[..]
+    } else {
+        &r.figures[..]
+    };
+    let style = GridStyle::default();
     let mut written = Vec::new();
-    for (stem, title, wanted) in figures {
-        let labels: Vec<(String, &RunResult, usize, bool)> = wanted
-            .iter()
-            .filter_map(|&(m, s, colour, dashed)| {
-                let run = r.curve(m, s)?;
-                let label = format!(
-                    "{}, {}, seed {}",
-                    display_model(m),
-                    display_sensors(s),
-                    run.seed
-                );
-                Some((label, run, colour, dashed))
-            })
-            .collect();
-        if labels.is_empty() {
+    for fig in figures {
+        let pick = |wanted: &[String], all: &[String]| -> Vec<String> {
+            if wanted.is_empty() {
+                all.to_vec()
+            } else {
+                wanted.iter().filter(|k| all.contains(k)).cloned().collect()
+            }
+        };
+        let models = pick(&fig.models, &all_models);
+        let sensors = pick(&fig.sensors, &all_sensors);
+        // (panel title, [(label, band, colour)]) per sensor set that has a run.
+        let mut panels: Vec<(String, Vec<LabelledBand>)> = Vec::new();
+        for s in &sensors {
+            let mut curves = Vec::new();
+            for m in &models {
+                let seeds: Vec<&PrCurve> = r
+                    .runs
+                    .iter()
+                    .filter(|x| &x.model == m && &x.sensors == s)
+                    .map(|x| &x.curve)
+                    .collect();
+                if seeds.is_empty() {
+                    continue;
+                }
+                let colour = all_models.iter().position(|k| k == m).unwrap_or(0);
+                curves.push((display_model(m), SeedBand::of(&seeds), colour));
+            }
+            if !curves.is_empty() {
+                panels.push((display_sensors(s), curves));
+            }
+        }
+        if panels.is_empty() {
             continue;
         }
-        let curves: Vec<PlotCurve<'_>> = labels
+        let seeds = panels
             .iter()
-            .map(|(l, run, colour, dashed)| PlotCurve {
-                label: l,
-                curve: &run.curve,
-                colour: *colour,
-                dashed: *dashed,
+            .flat_map(|(_, c)| c.iter().map(|(_, b, _)| b.seeds))
+            .max()
+            .unwrap_or(0);
+        let title = format!(
+            "{} (IoU 0.5, {seeds} seed{})",
+            fig.title,
+            if seeds == 1 { "" } else { "s" }
+        );
+        let drawn_panels: Vec<Panel<'_>> = panels
+            .iter()
+            .map(|(t, curves)| Panel {
+                title: t,
+                curves: curves
+                    .iter()
+                    .map(|(label, band, colour)| BandCurve {
+                        label,
+                        band,
+                        colour: *colour,
+                    })
+                    .collect(),
             })
             .collect();
-        let drawn = plot_pr_curves_png_svg(&dir.join(stem), &title, &curves, &style)?;
-        written.push((stem.to_owned(), title, drawn));
+        let drawn = plot_pr_grid_png_svg(&dir.join(&fig.stem), &title, &drawn_panels, &style)?;
+        written.push((fig.stem.clone(), title, drawn));
     }
     Ok(written)
 }
 
-/// Writes `dir/results.json`, the PR plots (`pr_curriculum`, `pr_architecture`, PNG and SVG) and
+/// Writes `dir/results.json`, the PR figures (PNG and SVG; see [`Results::figures`]) and
 /// `dir/report.md`; creates `dir` if needed. Returns the paths written.
 pub fn write_report(dir: &Path, r: &Results) -> Result<Vec<PathBuf>, EvalError> {
     fs::create_dir_all(dir).map_err(|source| EvalError::Io {
@@ -554,6 +443,107 @@ pub fn write_report(dir: &Path, r: &Results) -> Result<Vec<PathBuf>, EvalError> 
     })?;
     files.push(md);
     Ok(files)
+}
+
+/// "+0.052 [−0.010, +0.110]".
+fn signed_interval(v: f64, [lo, hi]: [f64; 2], digits: usize) -> String {
+    format!("{v:+.digits$} [{lo:+.digits$}, {hi:+.digits$}]")
+}
+
+/// Below this many blocks per resample the frame part of an interval rests on few independent
+/// pieces of test data.
+const FEW_BLOCKS: usize = 20;
+
+/// The claims table, how its intervals were computed, and one line per claim.
+fn claims_md(o: &mut String, r: &Results) {
+    if r.claims.is_empty() {
+        return;
+    }
+    o.push_str("\n## Claims: the paper's comparisons\n\n");
+    if let Some(b) = &r.bootstrap {
+        let _ = writeln!(
+            o,
+            "Each claim is a paired difference of peak F1 (side A − side B; a side spanning several \
+             sensor sets is their mean, and its relative gain is (mean A − mean B) / mean B, not a mean \
+             of ratios). Its {:.0} % interval is the percentile interval of {} bootstrap resamples, each \
+             drawing the training seeds with replacement and, within every test recording, circular \
+             blocks of {} consecutive frames ({:.1} s at 30 FPS) so that correlated neighbouring frames \
+             are not counted as independent; both sides see the same resample. A claim is reproduced \
+             when its interval excludes 0 on the paper's side, contradicted when it excludes 0 on the \
+             other side, inconclusive when it contains 0.\n",
+            100.0 * b.level,
+            b.resamples,
+            b.block_frames,
+            b.block_frames as f64 / 30.0
+        );
+    }
+    o.push_str(
+        "| Claim | Compared | Δ peak F1 [95 % CI] | Relative [95 % CI] | Paper | Verdict |\n\
+         |---|---|---|---|---|---|\n",
+    );
+    for c in &r.claims {
+        let rel = match (c.ours_rel_pct, c.ci95_rel_pct) {
+            (Some(v), Some([lo, hi])) => format!("{v:+.1} % [{lo:+.1}, {hi:+.1}] %"),
+            (Some(v), None) => format!("{v:+.1} % (interval undefined: B is 0 in a resample)"),
+            _ => "– (B is 0)".to_owned(),
+        };
+        let _ = writeln!(
+            o,
+            "| {} | {} | {} | {rel} | {} | **{}** |",
+            c.name,
+            c.what,
+            signed_interval(c.ours, c.ci95, 3),
+            pct0(c.paper),
+            c.verdict.as_str()
+        );
+    }
+    o.push('\n');
+    for c in &r.claims {
+        let magnitude = match c.paper_in_ci {
+            Some(true) => format!(
+                "the paper's {} lies inside our relative interval",
+                pct0(c.paper)
+            ),
+            Some(false) => format!(
+                "the paper's {} lies outside our relative interval",
+                pct0(c.paper)
+            ),
+            None => format!("the paper reports {}", pct0(c.paper)),
+        };
+        let what = match c.verdict {
+            Verdict::Reproduced => "the sign holds",
+            Verdict::Contradicted => "the opposite sign holds",
+            Verdict::Inconclusive => "this experiment cannot tell the sign",
+        };
+        let _ = write!(
+            o,
+            "- {}: A {:.3} vs B {:.3}; {what}, and {magnitude}. {} seed{}, {} test frames in {} recording{} ({} block{} of {}), {} resamples.",
+            c.name,
+            c.a_peak_f1,
+            c.b_peak_f1,
+            c.seeds,
+            if c.seeds == 1 { "" } else { "s" },
+            c.test_frames,
+            c.recordings,
+            if c.recordings == 1 { "" } else { "s" },
+            c.blocks,
+            if c.blocks == 1 { "" } else { "s" },
+            c.block_frames,
+            c.resamples
+        );
+        if c.seeds == 1 {
+            o.push_str(" With one seed, seed-to-seed variation is not in the interval.");
+        }
+        if c.blocks < FEW_BLOCKS {
+            let _ = write!(
+                o,
+                " Only {} block{}: the interval understates the test-sampling error; read it as a rough guide.",
+                c.blocks,
+                if c.blocks == 1 { "" } else { "s" }
+            );
+        }
+        o.push('\n');
+    }
 }
 
 /// The text of report.md (plots as returned by the plotting step).
@@ -597,50 +587,35 @@ fn render_markdown(r: &Results, plots: &[(String, String, Labels)]) -> String {
     o.push_str("## Peak F1\n\n");
     o.push_str(
         "Peak F1 of the precision–recall curve at IoU 0.5 (presence threshold swept over every score), \
-         over the test frames of all folds pooled; mean ± sample standard deviation over n seeds.\n\n",
+         over the test frames of all folds pooled; mean ± sample standard deviation over n seeds",
     );
-    table_md(&mut o, &r.peak_f1);
+    if r.peak_f1_ci95.is_empty() {
+        o.push_str(".\n\n");
+    } else {
+        o.push_str(
+            ", then in brackets the 95 % interval of the mean from the bootstrap described under \
+             Claims (seeds and test frames resampled: the std sees only the seeds).\n\n",
+        );
+    }
+    table_md(&mut o, &r.peak_f1, &r.peak_f1_ci95);
     if let Some(prior) = r.prior_peak_f1 {
         let _ = writeln!(
             o,
             "\nFloor: a detector that ignores its input, calling every test frame present with the \
              mean box of the training frames, reaches a peak F1 of {prior:.3} on the same frames. \
-             A model near that figure has learned little about where the person is; differences \
-             between models smaller than their standard deviations are not findings."
+             A model near that figure has learned little about where the person is; a difference \
+             between models is a finding only where its own interval (Claims) excludes 0."
         );
     }
     o.push_str("\n## Average precision\n\n");
     o.push_str("All-point interpolated AP (VOC 2010+) of the same pooled curves; mean ± std over n seeds.\n\n");
-    table_md(&mut o, &r.ap);
+    table_md(&mut o, &r.ap, &Table::new());
     if !r.fold_peak_f1.is_empty() {
         o.push_str("\n## Peak F1 per fold\n\n");
         o.push_str("Each fold's own peak F1; mean ± std over every (seed, fold).\n\n");
-        table_md(&mut o, &r.fold_peak_f1);
+        table_md(&mut o, &r.fold_peak_f1, &Table::new());
     }
-    o.push_str("\n## Relative gains beside the paper's\n\n");
-    let _ = writeln!(
-        o,
-        "Gain of A over B = 100·(F1_A − F1_B)/F1_B on the mean peak F1. Cross-fusion is the {} model; \
-         single-modality models are read at \"all sensors\". A gain \"agrees\" when it has the paper's \
-         sign and lies within a factor of two of it.\n",
-        display_model(&r.fusion_model)
-    );
-    o.push_str("| Comparison | Ours | Paper | |\n|---|---|---|---|\n");
-    let comparisons = gain_comparisons(r);
-    for g in &comparisons {
-        let _ = writeln!(
-            o,
-            "| {} | {} | {} | {} |",
-            g.what,
-            g.ours_pct.map_or_else(|| "–".to_owned(), pct),
-            pct0(g.paper_pct),
-            g.kind
-        );
-    }
-    o.push('\n');
-    for g in comparisons.iter().filter(|g| g.kind != "agrees") {
-        let _ = writeln!(o, "- {}: {}", g.what, g.verdict);
-    }
+    claims_md(&mut o, r);
     if !plots.is_empty() || !r.sample_frames.is_empty() {
         o.push_str("\n## Plots\n\n");
     }

@@ -3,14 +3,15 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use uavsafe_eval::bootstrap::{Contrast, SampleSize};
 use uavsafe_eval::plot::{
-    Labels, PREDICTED_COLOUR, PlotCurve, PlotStyle, TRUTH_COLOUR, font_available, plot_pr_curves,
-    write_sample_frame,
+    GridStyle, Labels, PREDICTED_COLOUR, PlotCurve, PlotStyle, TRUTH_COLOUR, font_available,
+    plot_pr_curves, write_sample_frame,
 };
-use uavsafe_eval::report::Table;
+use uavsafe_eval::report::{PrFigure, Table};
 use uavsafe_eval::{
-    FoldData, MeanStd, PrCurve, Prediction, Results, RunResult, StageTime, Truth, evaluate_folds,
-    write_report,
+    BootstrapConfig, Claim, FoldData, MeanStd, PrCurve, Prediction, Results, RunResult, StageTime,
+    Truth, Verdict, evaluate_folds, write_report,
 };
 
 const B: [f32; 4] = [0.2, 0.1, 0.5, 0.9];
@@ -29,8 +30,29 @@ fn table(rows: &[(&str, &str, MeanStd)]) -> Table<MeanStd> {
     t
 }
 
+/// A claim judged on an interval (A − B) of `ci`, relative interval `rel`.
+fn claim(name: &str, paper: f64, a: f64, b: f64, ci: [f64; 2], rel: Option<[f64; 2]>) -> Claim {
+    let sample = SampleSize {
+        seeds: 3,
+        test_frames: 600,
+        recordings: 1,
+        blocks: 20,
+        block_frames: 30,
+        resamples: 2000,
+    };
+    let c = Contrast {
+        a,
+        b,
+        diff: a - b,
+        ci,
+        rel_pct: Some(100.0 * (a - b) / b),
+        ci_rel_pct: rel,
+    };
+    Claim::new(name, &format!("{name} in words"), paper, &c, &sample)
+}
+
 /// SAUL beats BlackIn by exactly +15 % (all) and +17 % (RGB fault); early fusion beats
-/// cross-fusion; RGB only is 21 % below; DVS only is missing.
+/// cross-fusion; RGB only is 21 % below; DVS only is missing. Claims: one of each verdict.
 fn hand_made() -> Results {
     let f1 = table(&[
         ("saul", "all", ms(0.69, 0.02, 3)),
@@ -43,9 +65,26 @@ fn hand_made() -> Results {
     ]);
     Results {
         wall_s: 12.5,
-        fusion_model: "saul".to_owned(),
         ap: f1.clone(),
         peak_f1: f1,
+        peak_f1_ci95: BTreeMap::from([(
+            "blackin".to_owned(),
+            BTreeMap::from([("all".to_owned(), [0.57, 0.63])]),
+        )]),
+        claims: vec![
+            claim("gain", 15.0, 0.69, 0.60, [0.02, 0.16], Some([3.0, 27.0])),
+            claim("loss", 21.0, 0.69, 0.75, [-0.1, -0.02], Some([-13.0, -3.0])),
+            claim(
+                "unclear",
+                37.0,
+                0.61,
+                0.60,
+                [-0.05, 0.07],
+                Some([-8.0, 12.0]),
+            ),
+        ],
+        bootstrap: Some(BootstrapConfig::default()),
+        figures: Vec::new(),
         fold_peak_f1: BTreeMap::new(),
         runs: Vec::new(),
         sample_frames: Vec::new(),
@@ -87,10 +126,6 @@ fn report_md_holds_the_paper_form_table_and_gain_rows() {
         "{md}"
     );
     assert!(
-        md.contains("| BlackIn | 0.600 ± 0.010 (n=3) | 0.500 (n=1) | – |\n"),
-        "{md}"
-    );
-    assert!(
         md.contains("| SAUL | 0.690 ± 0.020 (n=3) | 0.585 ± 0.030 (n=3) | 0.400 ± 0.040 (n=3) |\n")
     );
     assert!(md.contains("| Early fusion | 0.750 ± 0.050 (n=3) | – | – |\n"));
@@ -101,21 +136,34 @@ fn report_md_holds_the_paper_form_table_and_gain_rows() {
     // Rows in model order.
     let pos = |s: &str| md.find(s).unwrap();
     assert!(pos("| BlackIn |") < pos("| SAUL |") && pos("| SAUL |") < pos("| Early fusion |"));
-    // (+15 % + 17 %) / 2 = +16 %: low light is a condition, not a sensor combination.
-    assert!(md.contains(
-        "| SAUL vs BlackIn, mean over sensor combinations (all, rgb_fault) | +16.0 % | +15 % | agrees |"
-    ), "{md}");
-    assert!(md.contains("| SAUL vs BlackIn under RGB fault | +17.0 % | +17 % | agrees |"));
-    // 0.69 / 0.75 − 1 = −8 %: the opposite sign is said in plain words.
-    assert!(md.contains("| cross-fusion vs early fusion (SAUL vs Early fusion, all sensors) | -8.0 % | +21 % | opposite sign |"));
-    assert!(md.contains("- cross-fusion vs early fusion (SAUL vs Early fusion, all sensors): here SAUL does not beat Early fusion (-8.0 %), where the paper reports +21 %."));
-    // 0.69 / 0.57 − 1 = +21.05 %.
-    assert!(md.contains(
-        "| fusion vs RGB only (SAUL vs RGB only, all sensors) | +21.1 % | +21 % | agrees |"
-    ));
-    assert!(md.contains(
-        "| fusion vs DVS only (SAUL vs DVS only, all sensors) | – | +37 % | not measured |"
-    ));
+    // The claims: verdict by where the interval lies against 0, on the paper's side.
+    let h = hand_made();
+    let verdicts: Vec<Verdict> = h.claims.iter().map(|c| c.verdict).collect();
+    assert_eq!(
+        verdicts,
+        [
+            Verdict::Reproduced,
+            Verdict::Contradicted,
+            Verdict::Inconclusive
+        ]
+    );
+    assert!(
+        md.contains("| gain | gain in words | +0.090 [+0.020, +0.160] | +15.0 % [+3.0, +27.0] % | +15 % | **reproduced** |"),
+        "{md}"
+    );
+    assert!(md.contains("| **contradicted** |") && md.contains("| **inconclusive** |"));
+    assert!(md.contains("the paper's +15 % lies inside our relative interval"));
+    assert!(md.contains("the paper's +21 % lies outside our relative interval"));
+    assert!(
+        md.contains("2000 bootstrap resamples") && md.contains("blocks of 30 consecutive frames")
+    );
+    // The old average of per-combination ratios is gone.
+    assert!(!md.contains("Relative gains") && !md.contains("mean over sensor combinations ("));
+    // A cell with an interval shows it; one without does not.
+    assert!(
+        md.contains("| BlackIn | 0.600 ± 0.010 (n=3) [0.570, 0.630] | 0.500 (n=1) | – |\n"),
+        "{md}"
+    );
     assert!(md.contains("- preset quick"));
     assert!(md.contains(
         "## Deviations from the paper's protocol\n\n- 4 + 2 epochs instead of the paper's 300 + 40.\n"
@@ -134,19 +182,17 @@ fn report_md_holds_the_paper_form_table_and_gain_rows() {
 }
 
 #[test]
-fn a_smaller_gain_is_named_smaller() {
+fn thin_evidence_is_said_in_the_report() {
     let mut r = hand_made();
-    r.peak_f1
-        .get_mut("saul")
-        .unwrap()
-        .insert("rgb_fault".into(), ms(0.52, 0.0, 1));
+    let mut c = claim("thin", 15.0, 0.7, 0.6, [0.01, 0.2], None);
+    (c.seeds, c.blocks) = (1, 4);
+    r.claims = vec![c];
     let dir = tempfile::tempdir().unwrap();
     write_report(dir.path(), &r).unwrap();
     let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
-    assert!(
-        md.contains("SAUL beats BlackIn by +4.0 %, less than half the paper's +17 %."),
-        "{md}"
-    );
+    assert!(md.contains("With one seed, seed-to-seed variation is not in the interval."));
+    assert!(md.contains("Only 4 blocks"), "{md}");
+    assert!(md.contains("interval undefined"), "{md}");
 }
 
 fn frames(scores: &[(f32, bool)]) -> (Vec<Prediction>, Vec<Truth>) {
@@ -206,49 +252,95 @@ fn runs_aggregate_over_seeds_and_folds_and_plots_are_valid() {
     let expected_std = ((1.0 - s2) * (1.0 - s2) / 2.0).sqrt();
     assert!((saul.std - expected_std).abs() < 1e-12);
 
+    // No figures asked for: one grid of every model in every sensor set.
     let dir = tempfile::tempdir().unwrap();
     let files = write_report(dir.path(), &r).unwrap();
     assert_eq!(
         Results::load_json(&dir.path().join("results.json")).unwrap(),
         r
     );
+    assert_grid(
+        &dir.path().join("pr_sensor_sets"),
+        2,
+        &["SAUL", "BlackIn", "Early fusion"],
+    );
+    assert!(files.iter().any(|f| f.ends_with("pr_sensor_sets.svg")));
+    let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(
+        md.contains("[pr_sensor_sets.png](pr_sensor_sets.png)"),
+        "{md}"
+    );
+    assert!(
+        md.contains("![Precision–recall per sensor set (IoU 0.5, 2 seeds)](pr_sensor_sets.png)"),
+        "{md}"
+    );
+
+    // Figures asked for: only their models; a model keeps its colour across figures.
+    let mut r = r;
+    r.figures = vec![
+        PrFigure {
+            stem: "curricula".into(),
+            title: "Curricula".into(),
+            models: vec!["blackin".into(), "saul".into()],
+            sensors: Vec::new(),
+        },
+        PrFigure {
+            stem: "all_sensors".into(),
+            title: "Architectures".into(),
+            models: vec!["saul".into(), "early_fusion".into(), "no_such_model".into()],
+            sensors: vec!["all".into()],
+        },
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    write_report(dir.path(), &r).unwrap();
+    assert_grid(&dir.path().join("curricula"), 2, &["SAUL", "BlackIn"]);
+    assert_grid(
+        &dir.path().join("all_sensors"),
+        1,
+        &["SAUL", "Early fusion"],
+    );
+    let svg = std::fs::read_to_string(dir.path().join("curricula.svg")).unwrap();
+    assert!(!svg.contains("Early fusion"));
+    // SAUL is tab10 colour 1 (orange, second of the runs' models in report order) in both.
+    for stem in ["curricula", "all_sensors"] {
+        let svg = std::fs::read_to_string(dir.path().join(format!("{stem}.svg"))).unwrap();
+        assert!(svg.contains("#FF7F0E"), "{stem}");
+    }
     if let Ok(keep) = std::env::var("UAVSAFE_EVAL_KEEP") {
         write_report(Path::new(&keep), &r).unwrap();
-        let nofont = PlotStyle {
-            size: (400, 300),
-            font_family: "uavsafe-no-such-font-family".into(),
-            text: false,
-        };
-        let c = [PlotCurve {
-            label: "x",
-            curve: &r.runs[0].curve,
-            colour: 1,
-            dashed: false,
-        }];
-        eprintln!(
-            "{:?}",
-            plot_pr_curves(&Path::new(&keep).join("nofont.png"), "t", &c, &nofont)
+    }
+}
+
+/// A grid figure `<stem>.png|svg` of `panels` panels: a valid PNG as wide as the panels, an SVG
+/// with a band (polygon) and a line (polyline) per curve and, where a font exists, the legend.
+fn assert_grid(stem: &Path, panels: usize, legend: &[&str]) {
+    let png = stem.with_extension("png");
+    let bytes = std::fs::read(&png).unwrap();
+    let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png).unwrap();
+    let cols = uavsafe_eval::plot::grid_columns(panels) as u32;
+    assert_eq!(
+        img.width(),
+        cols * GridStyle::default().panel_size.0,
+        "{}",
+        png.display()
+    );
+    let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert!(svg.matches("<polygon").count() >= panels, "bands drawn");
+    assert!(
+        svg.matches("<polyline").count() >= panels,
+        "median lines drawn"
+    );
+    if font_available("sans-serif") {
+        assert!(svg.contains("Recall") && svg.contains("Precision"));
+        for l in legend {
+            assert!(svg.contains(l), "legend names {l}");
+        }
+        assert!(
+            svg.contains("All sensors"),
+            "panel titled by its sensor set"
         );
     }
-    for stem in ["pr_curriculum", "pr_architecture"] {
-        assert_png(&dir.path().join(format!("{stem}.png")), (800, 600));
-        let svg = std::fs::read_to_string(dir.path().join(format!("{stem}.svg"))).unwrap();
-        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
-        assert!(svg.contains("<polyline"), "curves drawn as polylines");
-        if font_available("sans-serif") {
-            assert!(svg.contains("Recall") && svg.contains("Precision"));
-            assert!(
-                svg.contains("SAUL, All sensors, seed 1"),
-                "legend names the lowest seed"
-            );
-        }
-        assert!(files.iter().any(|f| f.ends_with(format!("{stem}.svg"))));
-    }
-    let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
-    assert!(md.contains("[pr_curriculum.png](pr_curriculum.png)"));
-    assert!(md.contains(
-        "![Cross-fusion vs early fusion and single modalities (IoU 0.5)](pr_architecture.png)"
-    ));
 }
 
 #[test]
@@ -344,4 +436,87 @@ fn sample_frame_has_both_boxes_in_their_colours() {
         )
         .is_err()
     );
+}
+
+/// The figures as an experiment draws them: five synthetic detectors of graded skill, three seeds,
+/// ten sensor sets. Set UAVSAFE_EVAL_KEEP to a folder to keep them and look at them.
+#[test]
+fn a_full_grid_of_synthetic_seeds_is_drawn() {
+    use rand::{Rng, SeedableRng};
+    let models = ["blackin", "saul", "early_fusion", "rgb_only", "dvs_only"];
+    let sets = [
+        "all",
+        "rgb_fault",
+        "no_dvs",
+        "no_radar",
+        "rgb_fault_no_radar",
+        "rgb_fault_no_dvs",
+        "no_dvs_no_radar",
+        "rgb_frozen",
+        "low_light",
+        "lens_dirt",
+    ];
+    let mut runs = Vec::new();
+    for (mi, m) in models.iter().enumerate() {
+        for (si, s) in sets.iter().enumerate() {
+            for seed in 0..3u64 {
+                let mut rng =
+                    rand_chacha::ChaCha8Rng::seed_from_u64(seed * 1000 + (mi * 10 + si) as u64);
+                // Skill 0 = scores unrelated to presence, 1 = present and absent frames apart.
+                let skill = (0.95 - 0.12 * mi as f32 - 0.06 * si as f32 + 0.04 * seed as f32)
+                    .clamp(0.0, 1.0);
+                let (p, t): (Vec<_>, Vec<_>) = (0..400)
+                    .map(|_| {
+                        let present = rng.random_bool(0.6);
+                        let u: f32 = rng.random();
+                        let score = (skill * 0.6 * f32::from(u8::from(present))
+                            + u * (1.0 - 0.6 * skill))
+                            .clamp(0.0, 1.0);
+                        let right = rng.random_bool(0.7 + 0.3 * f64::from(skill));
+                        let bbox = if right { B } else { [0.6, 0.0, 0.9, 0.2] };
+                        (Prediction { score, bbox }, Truth { present, bbox: B })
+                    })
+                    .unzip();
+                let ev = evaluate_folds(&[FoldData {
+                    name: "quick",
+                    predictions: &p,
+                    truths: &t,
+                }])
+                .unwrap();
+                runs.push(RunResult::new(m, s, seed, &ev));
+            }
+        }
+    }
+    let mut r = Results::from_runs(1.0, runs).unwrap();
+    let keys = |k: &[&str]| k.iter().map(|s| s.to_string()).collect();
+    r.figures = vec![
+        PrFigure {
+            stem: "pr_curriculum".into(),
+            title: "SAUL vs BlackIn per sensor set and fault".into(),
+            models: keys(&["blackin", "saul"]),
+            sensors: Vec::new(),
+        },
+        PrFigure {
+            stem: "pr_architecture".into(),
+            title: "Cross-fusion (SAUL) vs early fusion and single modalities".into(),
+            models: keys(&["saul", "early_fusion", "rgb_only", "dvs_only"]),
+            sensors: Vec::new(),
+        },
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let out = std::env::var("UAVSAFE_EVAL_KEEP").map_or_else(|_| dir.path().to_owned(), Into::into);
+    write_report(&out, &r).unwrap();
+    assert_grid(&out.join("pr_curriculum"), sets.len(), &["SAUL", "BlackIn"]);
+    assert_grid(
+        &out.join("pr_architecture"),
+        sets.len(),
+        &["SAUL", "RGB only", "DVS only"],
+    );
+    let svg = std::fs::read_to_string(out.join("pr_architecture.svg")).unwrap();
+    for s in ["RGB fault + no radar", "Lens dirt", "Low light"] {
+        assert!(
+            !font_available("sans-serif") || svg.contains(s),
+            "panel {s}"
+        );
+    }
 }
