@@ -5,8 +5,10 @@
 //! - [`sensor_set`]: test-time sensor ablations (which modalities are zeroed).
 //! - [`source`]: the data crate's dataset as the training crate's sample source.
 //! - [`runner`]: the resumable experiment itself.
+//! - [`claims`]: the paper's comparisons, judged by a paired block bootstrap.
 //! - [`timing`]: wall and CPU time per stage.
 
+pub mod claims;
 pub mod error;
 pub mod evaluate;
 pub mod plan;

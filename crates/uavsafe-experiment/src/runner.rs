@@ -297,7 +297,9 @@ pub fn run(
     let clock = Clock::start();
     let mut results = aggregate(ctx, &data_dir, &folds, &conditions.ready)?;
     results.sample_frames = sample_frames(ctx, &data_dir, &folds)?;
-    results.notes = notes(ctx, &data_dir, calibration.as_ref());
+    results
+        .notes
+        .splice(0..0, notes(ctx, &data_dir, calibration.as_ref()));
     results.notes.extend(conditions.notes.iter().cloned());
     results.deviations = ctx.plan.deviations();
     results.conditions = conditions
@@ -844,8 +846,9 @@ fn read_predictions(path: &Path) -> Result<RunPredictions, ExperimentError> {
     })
 }
 
-/// Peak F1 / AP per (model, sensors, seed), pooled over folds, then mean ± std over seeds.
-/// Also the prior baseline ([`prior_baseline`]) on the test labels of the predictions.
+/// Peak F1 / AP per (model, sensors, seed), pooled over folds, then mean ± std over seeds; the
+/// bootstrap intervals and the paper's claims ([`crate::claims`]); the PR figures. Also the prior
+/// baseline ([`prior_baseline`]) on the test labels of the predictions.
 fn aggregate(
     ctx: &Context,
     data: &Path,
@@ -853,6 +856,7 @@ fn aggregate(
     conditions: &[TestCondition],
 ) -> Result<Results, ExperimentError> {
     let mut runs = Vec::new();
+    let mut kept = crate::claims::RunTable::new();
     let mut fold_truths: Option<Vec<Vec<uavsafe_eval::Truth>>> = None;
     for &model in &ctx.plan.models {
         for &seed in &ctx.plan.seeds {
@@ -905,10 +909,20 @@ fn aggregate(
                 let eval = uavsafe_eval::evaluate_folds(&data)?;
                 runs.push(RunResult::new(model.key(), &c.key, seed, &eval));
             }
+            kept.insert((model, seed), preds);
         }
     }
     // The caller sets the wall time once the report is done.
     let mut results = Results::from_runs(0.0, runs)?;
+    results.figures = crate::claims::figures();
+    results.notes = crate::claims::add_statistics(
+        &mut results,
+        &ctx.plan,
+        folds,
+        &kept,
+        conditions,
+        &uavsafe_eval::BootstrapConfig::default(),
+    )?;
     if let Some(truths) = fold_truths {
         results.prior_peak_f1 = Some(prior_baseline(data, folds, &truths)?);
     }
@@ -1053,7 +1067,7 @@ fn notes(ctx: &Context, data: &Path, calibration: Option<&Calibration>) -> Vec<S
             p.folds,
             data.display()
         ),
-        "Peak F1 per (model, sensors, seed) is computed on the pooled test frames of all folds; the tables give mean ± sample std over seeds (n = seeds).".into(),
+        "Peak F1 per (model, sensors, seed) is computed on the pooled test frames of all folds; the tables give mean ± sample std over seeds (n = seeds) and a 95 % bootstrap interval over seeds and 1 s blocks of test frames.".into(),
     ];
     match calibration {
         Some(c) => n.push(format!(
