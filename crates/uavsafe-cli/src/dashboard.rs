@@ -56,7 +56,9 @@ impl Dashboard {
                         Phase::Box => {
                             "validation person frames boxed at IoU >= 0.5 (picks the box epoch)"
                         }
-                        Phase::Presence => "validation peak F1 at IoU 0.5 (picks the presence epoch)",
+                        Phase::Presence => {
+                            "validation peak F1 at IoU 0.5 (picks the presence epoch)"
+                        }
                     }
                     .to_string(),
                 ),

@@ -83,7 +83,9 @@ impl Fold {
         // Round-robin over the test-like sets, then over the others, each set keeping one
         // training acquisition; only if that is not enough, sets may give their last one.
         let groups = [
-            sets.iter().map(|(other, _, _)| !*other).collect::<Vec<bool>>(),
+            sets.iter()
+                .map(|(other, _, _)| !*other)
+                .collect::<Vec<bool>>(),
             sets.iter().map(|(other, _, _)| *other).collect(),
             vec![true; sets.len()],
         ];
@@ -319,10 +321,7 @@ mod tests {
                 .to_string()
                 .contains("no test fold")
         );
-        assert_eq!(
-            quick_split(&hover_only, 2, 1).unwrap().test,
-            ["h-aisles-7"]
-        );
+        assert_eq!(quick_split(&hover_only, 2, 1).unwrap().test, ["h-aisles-7"]);
     }
 
     #[test]

@@ -181,10 +181,7 @@ fn draw<DB: DrawingBackend>(
             } else {
                 chart.draw_series(LineSeries::new(pts.clone(), line))?;
             }
-            chart.draw_series(
-                pts.iter()
-                    .map(|&p| Circle::new(p, 2, line.color.filled())),
-            )?;
+            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 2, line.color.filled())))?;
         }
     }
     if let Some(f) = font {
@@ -229,7 +226,11 @@ mod tests {
             title: "Learning curves".into(),
             x_label: "epoch".into(),
             columns: 3,
-            panels: vec![panel("saul", 2.0), panel("blackin", 3.0), panel("rgb_only", 4.0)],
+            panels: vec![
+                panel("saul", 2.0),
+                panel("blackin", 3.0),
+                panel("rgb_only", 4.0),
+            ],
             legend: (0..3)
                 .map(|s| LegendEntry {
                     label: format!("seed {s}"),

@@ -165,6 +165,9 @@ pub struct Results {
     /// Free-form lines added to the report (configuration, caveats).
     #[serde(default)]
     pub notes: Vec<String>,
+    /// Learning-curve figure (a PNG next to the report, with an SVG of the same stem), if drawn.
+    #[serde(default)]
+    pub learning_curves: Option<String>,
     /// Where this experiment departs from the paper's protocol, one line each.
     #[serde(default)]
     pub deviations: Vec<String>,
@@ -222,6 +225,7 @@ impl Results {
             runs,
             sample_frames: Vec::new(),
             notes: Vec::new(),
+            learning_curves: None,
             deviations: Vec::new(),
             conditions: BTreeMap::new(),
             stages: BTreeMap::new(),
@@ -616,8 +620,16 @@ fn render_markdown(r: &Results, plots: &[(String, String, Labels)]) -> String {
         table_md(&mut o, &r.fold_peak_f1, &Table::new());
     }
     claims_md(&mut o, r);
-    if !plots.is_empty() || !r.sample_frames.is_empty() {
+    if !plots.is_empty() || !r.sample_frames.is_empty() || r.learning_curves.is_some() {
         o.push_str("\n## Plots\n\n");
+    }
+    if let Some(png) = &r.learning_curves {
+        let svg = png.strip_suffix(".png").map(|s| format!("{s}.svg"));
+        let _ = writeln!(
+            o,
+            "- Learning curves, every run (validation metric by epoch; box-phase train and validation loss): [{png}]({png}){}\n\n  ![learning curves]({png})\n",
+            svg.map_or(String::new(), |s| format!(", [{s}]({s})"))
+        );
     }
     for (stem, title, labels) in plots {
         let _ = writeln!(

@@ -89,6 +89,7 @@ fn hand_made() -> Results {
         runs: Vec::new(),
         sample_frames: Vec::new(),
         notes: vec!["preset quick".to_owned()],
+        learning_curves: None,
         deviations: vec!["4 + 2 epochs instead of the paper's 300 + 40.".to_owned()],
         conditions: BTreeMap::from([(
             "low_light".to_owned(),

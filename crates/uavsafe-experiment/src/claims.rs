@@ -402,6 +402,7 @@ mod tests {
         Fold {
             name: "quick".into(),
             train: vec![],
+            validation: vec![],
             test: vec!["rec".into()],
         }
     }

@@ -51,7 +51,10 @@ pub fn read_losses(path: &Path) -> Result<Vec<LossRow>, ExperimentError> {
         let f: Vec<&str> = line.split(',').collect();
         let n = k + 2;
         rows.push(LossRow {
-            phase: f.get(ip).ok_or_else(|| bad(n, "missing phase"))?.to_string(),
+            phase: f
+                .get(ip)
+                .ok_or_else(|| bad(n, "missing phase"))?
+                .to_string(),
             epoch: f
                 .get(ie)
                 .and_then(|s| s.parse().ok())
@@ -211,7 +214,11 @@ mod tests {
         assert_eq!(rows[0].val_peak_f1, None);
         assert_eq!(rows[1].val_peak_f1, Some(0.75));
         let old = dir.path().join("old.csv");
-        fs::write(&old, "phase,epoch,train_loss,val_loss,steps\nbox,0,0.5,,10\n").unwrap();
+        fs::write(
+            &old,
+            "phase,epoch,train_loss,val_loss,steps\nbox,0,0.5,,10\n",
+        )
+        .unwrap();
         let rows = read_losses(&old).unwrap();
         assert_eq!(rows[0].val_loss, None);
         assert_eq!(rows[0].val_box_hits, None);

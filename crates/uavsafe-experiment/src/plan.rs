@@ -585,15 +585,21 @@ impl ExperimentPlan {
     /// training), never on the test ones:
     /// - Data: all 30 acquisitions of Table II, 4 s each. Consecutive 30 FPS frames are
     ///   near-duplicates, so a new scene teaches more than another second of the same one. Three
-    ///   challenging fly acquisitions are the test set (one per test background, so the
-    ///   interval of a claim rests on three acquisitions, not one), three more are validation.
-    /// - Every 2nd frame per epoch (the other half the next epoch) and augmentation that keeps
-    ///   the channels aligned ([`ExperimentPlan::cpu_augment`]).
+    ///   challenging fly acquisitions are the test set (one per test background, so a claim's
+    ///   interval rests on three acquisitions, not one), three more are validation.
+    /// - 14 box + 2 presence epochs over every 2nd frame (the other half the next epoch), with
+    ///   augmentation that keeps the channels aligned ([`ExperimentPlan::cpu_augment`]). On the
+    ///   validation acquisitions the share of person frames boxed at IoU ≥ 0.5 was still rising
+    ///   at the end: 0.67 after 8 box epochs, 0.78 after 12 (SAUL, seed 0); training loss and
+    ///   validation loss stayed equal, so more steps, not more regularisation, is what buys
+    ///   accuracy, and the budget goes to epochs rather than to a third seed (the `study` preset
+    ///   has three).
     /// - Batch 16 instead of the paper's 32: on a CPU a sample costs the same at batch 16 and 32,
-    ///   so the smaller batch gives twice the Adam steps for the same time.
-    /// - Adam lr 1e-3 (the paper: 5e-5 over 300 epochs) and input downscale 4 (6×65×86: 16×
-    ///   fewer pixels than the paper's 6×260×346).
-    /// - 3 seeds, 5 models, 7 sensor combinations and the 3 test conditions of
+    ///   so the smaller batch gives twice the Adam steps for the same time (batch 8 was no better
+    ///   on validation).
+    /// - Adam lr 1e-3 along half a cosine (2e-3 trained worse on validation), input downscale 4
+    ///   (6×65×86: 16× fewer pixels than the paper's 6×260×346).
+    /// - 2 seeds, 5 models, 7 sensor combinations and the 3 test conditions of
     ///   [`TestCondition::standard`].
     pub fn quick() -> Self {
         ExperimentPlan {
@@ -604,11 +610,11 @@ impl ExperimentPlan {
                 seed: 1,
             },
             downscale: 4,
-            epochs_box: 8,
+            epochs_box: 14,
             epochs_presence: 2,
             batch_size: 16,
             learning_rate: 1e-3,
-            seeds: vec![0, 1, 2],
+            seeds: vec![0, 1],
             folds: FoldPlan::Quick,
             quick_tests: 3,
             validation: 3,
@@ -749,7 +755,7 @@ mod tests {
         );
         // 30 acquisitions: 3 test, 3 validation, 24 training.
         assert_eq!(f.1, 24);
-        assert_eq!(e.runs, 15);
+        assert_eq!(e.runs, 10);
         // The README promises 30 minutes on 2 cores; the plan aims at 24 by its own cost model.
         assert!(e.wall_hours_2_cores * 60.0 <= 24.0, "{}", e.to_text());
         let d = p.deviations().join("\n");

@@ -307,7 +307,8 @@ pub fn run(
     let _ = on_event(Event::Stage("aggregating".into()));
     let clock = Clock::start();
     let mut results = aggregate(ctx, &data_dir, &folds, &conditions.ready)?;
-    crate::learning::write_learning_curves(out, &ctx.plan, &folds)?;
+    results.learning_curves = crate::learning::write_learning_curves(out, &ctx.plan, &folds)?
+        .and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()));
     results.sample_frames = sample_frames(ctx, &data_dir, &folds)?;
     results
         .notes

@@ -214,7 +214,11 @@ mod tests {
             for c in 0..INPUT_CHANNELS {
                 let e = extent(&s[0], c);
                 for (a, b) in e.iter().zip(s[0].bbox) {
-                    assert!((a - b).abs() < 1e-6, "channel {c}: {e:?} vs {:?}", s[0].bbox);
+                    assert!(
+                        (a - b).abs() < 1e-6,
+                        "channel {c}: {e:?} vs {:?}",
+                        s[0].bbox
+                    );
                 }
             }
         }

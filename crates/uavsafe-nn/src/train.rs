@@ -32,7 +32,7 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
-use crate::berhu::{berhu, present_rows, presence_cross_entropy};
+use crate::berhu::{berhu, presence_cross_entropy, present_rows};
 use crate::checkpoint::{self, EpochLoss, FORMAT_VERSION, TrainState};
 use crate::config::{Phase, TrainConfig};
 use crate::data_parallel;
@@ -301,7 +301,9 @@ impl<S: SampleSource> Run<'_, S> {
         let hits = predictions
             .iter()
             .zip(&truths)
-            .filter(|(p, t)| t.present && uavsafe_eval::iou(p.bbox, t.bbox) >= uavsafe_eval::IOU_THRESHOLD)
+            .filter(|(p, t)| {
+                t.present && uavsafe_eval::iou(p.bbox, t.bbox) >= uavsafe_eval::IOU_THRESHOLD
+            })
             .count();
         let peak_f1 = match phase {
             Phase::Box => None,
@@ -433,9 +435,8 @@ impl<S: SampleSource> Run<'_, S> {
                     val_peak_f1: v.peak_f1,
                     steps,
                 };
-                let improved = selection_metric(&e).is_some_and(|m| {
-                    best_epoch(&self.history, phase).is_none_or(|(_, b)| m > b)
-                });
+                let improved = selection_metric(&e)
+                    .is_some_and(|m| best_epoch(&self.history, phase).is_none_or(|(_, b)| m > b));
                 self.history.push(e.clone());
                 if improved {
                     let state = self.state(phase, epoch + 1);

@@ -224,3 +224,55 @@ fn a_box_phase_without_a_person_is_a_clear_error() {
         .to_string();
     assert!(err.contains("no training sample with a person"), "{err}");
 }
+
+#[test]
+fn validation_keeps_the_best_epoch_of_each_phase() {
+    let data = SyntheticSource::new(16, 32, 40, 4);
+    let val = SyntheticSource::new(8, 32, 40, 9);
+    let mut cfg = tiny(2);
+    cfg.epochs_box = 4;
+    cfg.epochs_presence = 2;
+    let dir = tempfile::tempdir().unwrap();
+    let report = train(&cfg, &data, Some(&val), dir.path(), "r", &mut quiet).unwrap();
+    let h = &report.history;
+    assert!(
+        h.iter()
+            .all(|e| e.val_loss.is_some() && e.val_box_hits.is_some())
+    );
+    assert!(
+        h.iter()
+            .filter(|e| e.phase == Phase::Box)
+            .all(|e| e.val_peak_f1.is_none())
+    );
+    assert!(
+        h.iter()
+            .filter(|e| e.phase == Phase::Presence)
+            .all(|e| e.val_peak_f1.is_some())
+    );
+    // The kept epoch is the first one with the phase's best validation score.
+    let best = |phase: Phase, f: fn(&uavsafe_nn::EpochLoss) -> f32| {
+        let es: Vec<_> = h.iter().filter(|e| e.phase == phase).collect();
+        let top = es.iter().map(|e| f(e)).fold(f32::MIN, f32::max);
+        es.iter().find(|e| f(e) == top).unwrap().epoch
+    };
+    let model_dir = report.model_dir.unwrap();
+    let (_, state) = load_model_with_state(&model_dir, &Device::flex()).unwrap();
+    assert_eq!(
+        state.selected,
+        [
+            Some(best(Phase::Box, |e| e.val_box_hits.unwrap())),
+            Some(best(Phase::Presence, |e| e.val_peak_f1.unwrap())),
+        ]
+    );
+    // The final model is the kept presence epoch, whose backbone and box head are the kept box
+    // epoch's (phase 2 starts from it and trains only the presence head).
+    let fin = weights(&model_dir);
+    assert_eq!(fin, weights(&dir.path().join("best-presence")));
+    for ((name, a), (_, b)) in fin.iter().zip(&weights(&dir.path().join("best-box"))) {
+        if !name.starts_with("presence_head") {
+            assert_eq!(a, b, "{name} is not the kept box epoch's");
+        }
+    }
+    let csv = std::fs::read_to_string(dir.path().join("losses.csv")).unwrap();
+    assert!(csv.starts_with("phase,epoch,train_loss,val_loss,val_box_hits,val_peak_f1,steps\n"));
+}
