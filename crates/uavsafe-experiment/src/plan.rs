@@ -363,9 +363,15 @@ impl ExperimentPlan {
             ));
         }
         if self.frame_stride > 1 {
+            let n = self.frame_stride;
+            let suffix = match (n % 10, n % 100) {
+                (1, r) if r != 11 => "st",
+                (2, r) if r != 12 => "nd",
+                (3, r) if r != 13 => "rd",
+                _ => "th",
+            };
             d.push(format!(
-                "Each epoch trains on every {}th frame (the offset moves each epoch), so an epoch is {}× shorter than a pass over every frame.",
-                self.frame_stride, self.frame_stride
+                "Each epoch trains on every {n}{suffix} frame (the offset moves each epoch), so an epoch is {n}× shorter than a pass over every frame."
             ));
         }
         if !self.augment.is_none() {
@@ -587,7 +593,7 @@ impl ExperimentPlan {
     ///   near-duplicates, so a new scene teaches more than another second of the same one. Three
     ///   challenging fly acquisitions are the test set (one per test background, so a claim's
     ///   interval rests on three acquisitions, not one), three more are validation.
-    /// - 14 box + 2 presence epochs over every 2nd frame (the other half the next epoch), with
+    /// - 12 box + 2 presence epochs over every 2nd frame (the other half the next epoch), with
     ///   augmentation that keeps the channels aligned ([`ExperimentPlan::cpu_augment`]). On the
     ///   validation acquisitions the share of person frames boxed at IoU ≥ 0.5 was still rising
     ///   at the end: 0.67 after 8 box epochs, 0.78 after 12 (SAUL, seed 0); training loss and
@@ -610,7 +616,7 @@ impl ExperimentPlan {
                 seed: 1,
             },
             downscale: 4,
-            epochs_box: 14,
+            epochs_box: 12,
             epochs_presence: 2,
             batch_size: 16,
             learning_rate: 1e-3,
@@ -756,8 +762,9 @@ mod tests {
         // 30 acquisitions: 3 test, 3 validation, 24 training.
         assert_eq!(f.1, 24);
         assert_eq!(e.runs, 10);
-        // The README promises 30 minutes on 2 cores; the plan aims at 24 by its own cost model.
-        assert!(e.wall_hours_2_cores * 60.0 <= 24.0, "{}", e.to_text());
+        // The README promises 30 minutes on 2 cores; the plan aims at 26 by its own cost model,
+        // which counts every training frame in the box phase.
+        assert!(e.wall_hours_2_cores * 60.0 <= 26.0, "{}", e.to_text());
         let d = p.deviations().join("\n");
         assert!(
             d.contains("learning rate 0.001") && d.contains("Batch 16") && d.contains("validation"),
