@@ -55,6 +55,27 @@ impl DatasetManifest {
         })?;
         let mut names = std::collections::HashSet::new();
         for r in &m.recordings {
+            if let Some(why) = crate::name::name_problem(&r.name) {
+                return Err(DataError::parse(
+                    &path,
+                    0,
+                    format!(
+                        "recording name {:?} {why}; expected one folder name (it names output files)",
+                        r.name
+                    ),
+                ));
+            }
+            if let Some(why) = crate::name::relative_path_problem(&r.path) {
+                return Err(DataError::parse(
+                    &path,
+                    0,
+                    format!(
+                        "recording `{}`: path {:?} {why}; expected a path inside the dataset folder",
+                        r.name,
+                        r.path.display()
+                    ),
+                ));
+            }
             if !names.insert(r.name.as_str()) {
                 return Err(DataError::parse(
                     &path,
@@ -132,5 +153,31 @@ mod tests {
             err.contains("dataset.toml") && err.contains("twice"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn names_and_paths_that_leave_the_dataset_folder_are_errors() {
+        let d = tempfile::tempdir().unwrap();
+        let entry = |name: &str, path: &str| DatasetEntry {
+            name: name.into(),
+            path: path.into(),
+            set: "f-aisles".into(),
+            difficulty: Difficulty::Challenging,
+            mode: Mode::Fly,
+        };
+        for (e, want) in [
+            (entry("../escape", "a"), "path separator"),
+            (entry("..", "a"), "`..`"),
+            (entry("ok", "../../etc"), "contains `..`"),
+            (entry("ok", "/abs"), "absolute"),
+        ] {
+            DatasetManifest {
+                recordings: vec![e],
+            }
+            .save(d.path())
+            .unwrap();
+            let err = DatasetManifest::load(d.path()).unwrap_err().to_string();
+            assert!(err.contains("dataset.toml") && err.contains(want), "{err}");
+        }
     }
 }

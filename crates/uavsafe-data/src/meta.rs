@@ -133,6 +133,12 @@ impl RecordingMeta {
     /// Checks the version and that the numbers are usable.
     pub fn validate(&self, path: &Path) -> Result<(), DataError> {
         let bad = |msg: String| Err(DataError::parse(path, 0, msg));
+        if let Some(why) = crate::name::name_problem(&self.name) {
+            return bad(format!(
+                "name = {:?} {why}; expected one folder name (it names output files)",
+                self.name
+            ));
+        }
         if self.format_version != FORMAT_VERSION {
             return bad(format!(
                 "format_version = {}, expected {FORMAT_VERSION}",
@@ -171,6 +177,20 @@ impl RecordingMeta {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_name_that_leaves_its_folder_is_an_error_naming_the_file() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("recording.toml");
+        let mut m = RecordingMeta::new("x", "h-wall", Mode::Hover, Difficulty::Easy);
+        m.name = "../../outside".into();
+        std::fs::write(&p, m.to_toml()).unwrap();
+        let err = RecordingMeta::load(&p).unwrap_err().to_string();
+        assert!(
+            err.contains("recording.toml") && err.contains("path separator"),
+            "{err}"
+        );
+    }
 
     #[test]
     fn toml_round_trip_keeps_every_field() {
