@@ -77,6 +77,27 @@ fn inspect_bad_file_is_a_clear_error() {
 }
 
 #[test]
+fn inspect_a_file_of_neither_format_is_an_error_saying_what_was_tried() {
+    let dir = tempfile::tempdir().unwrap();
+    // Empty, and bytes that hold neither the AEDAT4 header nor the TI magic word.
+    let noise: Vec<u8> = (0..4096u32)
+        .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8 & 0xF0)
+        .collect();
+    for (name, bytes) in [("empty.aedat4", Vec::new()), ("noise.aedat4", noise)] {
+        let p = dir.path().join(name);
+        std::fs::write(&p, &bytes).unwrap();
+        let out = bin().args(["inspect"]).arg(&p).output().unwrap();
+        assert!(!out.status.success(), "{name} was accepted");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(name) && err.contains("AEDAT4") && err.contains("UART"),
+            "{err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
 fn tiny_experiment_runs_end_to_end_and_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("exp");

@@ -92,6 +92,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     } else {
         let s = ti_uart::summarize(p, &UartOptions::default())?;
+        // A file with no AEDAT4 header and no TI frame is neither format: say so rather than
+        // summarise an empty radar log.
+        anyhow::ensure!(
+            s.frames > 0,
+            "{}: not a recognised file: no AEDAT4 header (`#!AER-DAT4`) at its start and no TI \
+             mmWave UART frame (magic word 02 01 04 03 06 05 08 07) in it; expected an .aedat4 file, \
+             a TI out-of-box-demo UART log or a recording folder",
+            p.display()
+        );
         if args.json {
             println!("{}", serde_json::to_string(&s)?);
         } else {
