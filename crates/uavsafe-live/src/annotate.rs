@@ -110,6 +110,8 @@ impl GifAnnotator {
                 Modality::Rgb => &[0],
                 Modality::Dvs => &[1, 2],
                 Modality::Radar | Modality::Altimeter => &[3],
+                // No answer from the model: every panel.
+                Modality::Model => &[0, 1, 2, 3],
             };
             for &p in panels {
                 for y in 0..3.min(h) {

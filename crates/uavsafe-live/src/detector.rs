@@ -1,7 +1,12 @@
 //! The live detection loop: replay a recording ([`crate::replay::Replay`]), zero what the health
 //! monitor says, run the inference step on each frame's tensor, and time both; one
-//! [`FrameResult`] per RGB frame and a [`DetectSummary`] at the end. The inference step is a
+//! [`FrameResult`] per RGB frame (and per APS period in which the frame is missing: the
+//! watchdog's degraded outputs) and a [`DetectSummary`] at the end. The inference step is a
 //! closure, so this crate needs no ML framework: the CLI passes an engine's `infer`.
+//!
+//! A non-finite model output does not end the run: that frame's box and presence are set to 0
+//! (no answer; `present = false` must then not be read as "nobody there"), a `model/non_finite`
+//! fault is recorded with the values, and the next frame goes on.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::Instant;
@@ -60,8 +65,10 @@ pub struct FrameResult {
     /// Replay number, from 0.
     #[serde(rename = "loop")]
     pub loop_index: u32,
-    /// Frame index in the recording.
+    /// Frame index in the recording (for a missing frame: the index the next frame will have).
     pub frame: u32,
+    /// No APS frame came by the deadline: the watchdog's degraded output (RGB zeroed).
+    pub missing: bool,
     /// Frame time, µs.
     pub t_us: i64,
     /// Predicted box (x1, y1, x2, y2) in [0, 1].
@@ -118,6 +125,14 @@ pub struct DetectSummary {
     pub threshold: f32,
     /// Whether the radar frame-start pulse was seen (else missing radar frames cannot be noticed).
     pub radar_sync_seen: bool,
+    /// Outputs that stood in for a missing APS frame (included in `frames`).
+    pub missing_frames: usize,
+    /// Frames whose model output was non-finite (included in `frames`).
+    pub non_finite_outputs: usize,
+    /// Sensor items dropped for their timing (stamped backwards or ahead of the clock).
+    pub items_rejected: u64,
+    /// DVS events dropped because the event buffer was full (oldest first).
+    pub events_dropped: u64,
 }
 
 fn key(f: &Fault) -> String {
@@ -147,18 +162,27 @@ pub fn detect(
     let mut episodes: BTreeMap<String, usize> = BTreeMap::new();
     let mut degraded_frames = 0usize;
     let mut radar_sync_seen = false;
+    let (mut missing_frames, mut non_finite, mut rejected, mut dropped) = (0usize, 0usize, 0, 0);
+    let open = || LiveStream::open_ticking(rec, opts.health.aps_rate_hz);
+    let mut health = opts.health;
     // Several replays: read the files once, replay the items from memory.
     let cached: Option<Vec<LiveItem>> = if opts.loops > 1 {
-        Some(LiveStream::open(rec)?.collect::<Result<_, _>>()?)
+        let s = open()?;
+        health.radar_sync_expected &= s.has_trigger_stream();
+        Some(s.collect::<Result<_, _>>()?)
     } else {
         None
     };
     for l in 0..opts.loops {
         let items: Box<dyn Iterator<Item = Result<LiveItem, LiveError>> + '_> = match &cached {
             Some(v) => Box::new(v.iter().cloned().map(Ok)),
-            None => Box::new(LiveStream::open(rec)?),
+            None => {
+                let s = open()?;
+                health.radar_sync_expected &= s.has_trigger_stream();
+                Box::new(s)
+            }
         };
-        let mut replay = Replay::new(items, rec, opts.spec, opts.projector, opts.health)?;
+        let mut replay = Replay::new(items, rec, opts.spec, opts.projector, health)?;
         let (h, w) = replay.tensorizer().dims();
         let s = replay.tensorizer().downscale();
         let mut active: BTreeSet<(Modality, FaultKind)> = BTreeSet::new();
@@ -175,12 +199,24 @@ pub fn detect(
                 message,
             })?;
             let inf_s = t1.elapsed().as_secs_f64();
-            if !out.presence.is_finite() || out.bbox.iter().any(|v| !v.is_finite()) {
-                return Err(LiveError::BadOutput {
-                    frame: f.index,
-                    message: format!("non-finite output {out:?}"),
+            let out = if !out.presence.is_finite() || out.bbox.iter().any(|v| !v.is_finite()) {
+                non_finite += 1;
+                f.health.push_zeroing(Fault {
+                    modality: Modality::Model,
+                    kind: FaultKind::NonFinite,
+                    reason: format!(
+                        "non-finite output (box {:?}, presence {}): no answer for this frame",
+                        out.bbox, out.presence
+                    ),
                 });
-            }
+                Inference {
+                    bbox: [0.0; 4],
+                    presence: 0.0,
+                }
+            } else {
+                out
+            };
+            missing_frames += f.missing as usize;
             let now: BTreeSet<(Modality, FaultKind)> = f
                 .health
                 .faults
@@ -201,6 +237,7 @@ pub fn detect(
             let r = FrameResult {
                 loop_index: l,
                 frame: f.index,
+                missing: f.missing,
                 t_us: f.frame.t_us,
                 bbox: out.bbox,
                 presence: out.presence,
@@ -217,6 +254,8 @@ pub fn detect(
             on_frame(&r, &f)?;
         }
         radar_sync_seen |= replay.monitor().radar_checked();
+        rejected += replay.watchdog().rejected();
+        dropped += replay.tensorizer().events_dropped();
     }
     let lat = LatencyStats::of(&latency);
     let total_s: f64 = latency.iter().sum::<f64>() * 1e-3;
@@ -241,5 +280,9 @@ pub fn detect(
         degraded_frames,
         threshold: opts.threshold,
         radar_sync_seen,
+        missing_frames,
+        non_finite_outputs: non_finite,
+        items_rejected: rejected,
+        events_dropped: dropped,
     })
 }

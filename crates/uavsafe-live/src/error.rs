@@ -21,14 +21,6 @@ pub enum LiveError {
         /// What the engine said.
         message: String,
     },
-    /// The inference step returned something of the wrong shape.
-    #[error("inference on frame {frame}: {message}")]
-    BadOutput {
-        /// Frame index.
-        frame: u32,
-        /// What was wrong.
-        message: String,
-    },
     /// Writing an output file.
     #[error("{}: {source}", path.display())]
     Io {

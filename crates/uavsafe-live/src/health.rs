@@ -16,6 +16,9 @@
 //! | altimeter dropout | no reading for 1.5 periods of [`HealthConfig::altimeter_rate_hz`] = 20 Hz (+ 2 ms jitter) | the TF-Mini reads at ~20 Hz (DESIGN §3) |
 //! | altimeter out of range | reading outside [0.3, 12] m | the TF-Mini's measuring range (datasheet) |
 //! | altimeter jump | consecutive readings differ by > [`HealthConfig::altimeter_max_step_m`] = 3 m | the drone flies 1–2.5 m above the floor (DESIGN / simulator flight envelope): passing onto or off furniture changes the floor distance by less than the flight height, and vertical motion adds < 0.25 m per reading (5 m/s × 50 ms) |
+//! | APS missing | no APS frame for [`HealthConfig::aps_max_gap_periods`] = 1.5 periods of [`HealthConfig::aps_rate_hz`] = 30 Hz | checked at the watchdog's degraded outputs ([`HealthMonitor::on_missing_frame`], [`crate::watchdog`]), one per period while no frame comes |
+//! | dead since power-on | a sensor that has sent nothing once its own threshold above (APS 50 ms, DVS 20 ms, radar 50 ms, altimeter 77 ms) plus [`HealthConfig::startup_grace_us`] = 0 has passed since start-up (the clock's first reading) | the format's t = 0 is the first AEDAT packet and the radar's frame 0 is at its start pulse (DESIGN §5, `convert`), so every sensor is due within its own period of t = 0; the grace is for rigs whose sensors start later |
+//! | backwards / ahead | see [`crate::watchdog`] | the item is dropped; its modality is zeroed at the output that reports it |
 //!
 //! Zeroing: an RGB fault zeroes channels 0–2; DVS silence or flooding zeroes 3–4, a hot pixel
 //! only its own (coarse) pixel in 3–4 (an event-free pixel is 0 in eq. 8); missing radar frames
@@ -25,8 +28,14 @@
 //!
 //! Radar frames are noticed by the radar's frame-start pulse on the camera's sync input (AEDAT
 //! external triggers): radar detections alone cannot tell an empty frame from a lost one. The
-//! check arms at the first pulse, so a rig without the sync wire gets no radar check (see
-//! [`HealthMonitor::radar_checked`]).
+//! missing-frame check arms at the first pulse (see [`HealthMonitor::radar_checked`]); before
+//! it, a radar that has sent neither a pulse nor a detection is dead since power-on, where the
+//! AEDAT file records the sync input ([`HealthConfig::radar_sync_expected`]). A rig without the
+//! sync wire gets no radar check: there no detection is also what an empty scene gives.
+//!
+//! Gaps are measured only forward (`max(t − last, 0)`): the watchdog drops items stamped
+//! backwards or ahead of the clock before they reach the monitor, so `last` is never a future
+//! time that would hide a silence.
 
 use serde::Serialize;
 use uavsafe_data::recording::ALTIMETER_MAX_GAP_US;
@@ -45,6 +54,8 @@ pub enum Modality {
     Radar,
     /// The altimeter (needed for channel 5).
     Altimeter,
+    /// The model's output (not a sensor: flagged when the inference step gives non-finite values).
+    Model,
 }
 
 impl Modality {
@@ -55,6 +66,7 @@ impl Modality {
             Modality::Dvs => "dvs",
             Modality::Radar => "radar",
             Modality::Altimeter => "altimeter",
+            Modality::Model => "model",
         }
     }
 }
@@ -83,6 +95,14 @@ pub enum FaultKind {
     OutOfRange,
     /// Altimeter reading jumped more than physically possible.
     Jump,
+    /// Nothing received from the sensor since start-up.
+    Dead,
+    /// An item stamped before the previous item of its stream (dropped).
+    Backwards,
+    /// An item stamped too far ahead of the clock (dropped).
+    Ahead,
+    /// The model returned a non-finite box or presence.
+    NonFinite,
 }
 
 impl FaultKind {
@@ -99,6 +119,10 @@ impl FaultKind {
             FaultKind::Dropout => "dropout",
             FaultKind::OutOfRange => "out_of_range",
             FaultKind::Jump => "jump",
+            FaultKind::Dead => "dead",
+            FaultKind::Backwards => "backwards",
+            FaultKind::Ahead => "ahead",
+            FaultKind::NonFinite => "non_finite",
         }
     }
 }
@@ -169,6 +193,19 @@ pub struct HealthReport {
 }
 
 impl HealthReport {
+    /// Adds `fault` and zeroes what a fault of its modality makes unusable: RGB → channels 0–2,
+    /// DVS → 3–4, radar or altimeter → 5 (the columns are drawn at the measured height); a
+    /// model fault zeroes nothing (it is about the output).
+    pub fn push_zeroing(&mut self, fault: Fault) {
+        match fault.modality {
+            Modality::Rgb => self.zeroing.rgb = true,
+            Modality::Dvs => self.zeroing.dvs = true,
+            Modality::Radar | Modality::Altimeter => self.zeroing.radar = true,
+            Modality::Model => {}
+        }
+        self.faults.push(fault);
+    }
+
     /// The flagged modalities, sorted, without repeats.
     pub fn degraded(&self) -> Vec<Modality> {
         let mut m: Vec<Modality> = self.faults.iter().map(|f| f.modality).collect();
@@ -205,6 +242,19 @@ pub struct HealthConfig {
     pub altimeter_range_m: (f32, f32),
     /// Largest plausible change between consecutive altimeter readings, m.
     pub altimeter_max_step_m: f32,
+    /// APS frame rate, Hz: the watchdog's output period (DESIGN §6: 30 FPS).
+    pub aps_rate_hz: f64,
+    /// Missing APS frames: no frame for this many APS periods (then one output per period).
+    pub aps_max_gap_periods: f64,
+    /// An item stamped more than this many APS periods ahead of the clock is dropped and flagged.
+    pub max_lead_periods: f64,
+    /// Start-up grace, µs: a sensor that has sent nothing is flagged dead once its own silence
+    /// threshold plus this has passed since the clock's first reading.
+    pub startup_grace_us: i64,
+    /// Whether the radar's frame-start pulse is wired to the camera's sync input (set from the
+    /// AEDAT header by [`crate::Replay::open`]); without it a radar silent since start-up cannot
+    /// be told from an empty scene.
+    pub radar_sync_expected: bool,
 }
 
 impl Default for HealthConfig {
@@ -222,13 +272,19 @@ impl Default for HealthConfig {
             altimeter_jitter_us: 2_000,
             altimeter_range_m: (0.3, 12.0),
             altimeter_max_step_m: 3.0,
+            aps_rate_hz: 30.0,
+            aps_max_gap_periods: 1.5,
+            max_lead_periods: 1.5,
+            startup_grace_us: 0,
+            radar_sync_expected: true,
         }
     }
 }
 
-/// The monitor's state across frames. Feed it every sensor item in time order
-/// (`on_events`, `on_radar_sync`, `on_altitude`), then call [`HealthMonitor::on_frame`] at each
-/// RGB frame.
+/// The monitor's state across frames. Feed it the clock and every sensor item in time order
+/// (`on_tick`, `on_events`, `on_radar_sync`, `on_detection`, `on_altitude`; the replay passes only
+/// what the [`crate::watchdog`] accepted), then call [`HealthMonitor::on_frame`] at each RGB
+/// frame and [`HealthMonitor::on_missing_frame`] at each deadline that passed without one.
 #[derive(Debug, Clone)]
 pub struct HealthMonitor {
     cfg: HealthConfig,
@@ -238,6 +294,8 @@ pub struct HealthMonitor {
     last_event_us: Option<i64>,
     start_us: Option<i64>,
     last_sync_us: Option<i64>,
+    last_detection_us: Option<i64>,
+    last_frame_us: Option<i64>,
     last_alt: Option<AltitudeSample>,
     /// The last plausible altimeter reading.
     last_good_alt: Option<AltitudeSample>,
@@ -260,6 +318,8 @@ impl HealthMonitor {
             last_event_us: None,
             start_us: None,
             last_sync_us: None,
+            last_detection_us: None,
+            last_frame_us: None,
             last_alt: None,
             last_good_alt: None,
             alt_bad: None,
@@ -284,6 +344,38 @@ impl HealthMonitor {
         if self.start_us.is_none() {
             self.start_us = Some(t_us);
         }
+    }
+
+    /// The clock read `t_us` (the first reading is start-up, from which a sensor that never
+    /// sends anything is timed).
+    pub fn on_tick(&mut self, t_us: i64) {
+        self.started(t_us);
+    }
+
+    /// A radar detection arrived: the radar is alive even where its frame-start pulse is not
+    /// wired (missing frames are still only noticed from the pulse).
+    pub fn on_detection(&mut self, t_us: i64) {
+        self.started(t_us);
+        self.last_detection_us = Some(self.last_detection_us.map_or(t_us, |t| t.max(t_us)));
+    }
+
+    /// `t − since`, never negative: a gap is only measured when time moved forward (an item
+    /// stamped slightly after the output time is inside the watchdog's lead, not a gap).
+    fn gap(t: i64, since: i64) -> i64 {
+        t.saturating_sub(since).max(0)
+    }
+
+    /// A never-heard sensor is dead once `threshold` plus the start-up grace has passed since
+    /// start-up.
+    fn dead(&self, t: i64, threshold_us: i64, what: &str) -> Option<String> {
+        let up = Self::gap(t, self.start_us.unwrap_or(t));
+        (up > threshold_us.saturating_add(self.cfg.startup_grace_us)).then(|| {
+            format!(
+                "no {what} since start-up {:.1} ms ago (due within {:.1} ms)",
+                up as f64 * 1e-3,
+                (threshold_us + self.cfg.startup_grace_us) as f64 * 1e-3
+            )
+        })
     }
 
     /// DVS events arrived (in time order).
@@ -347,9 +439,43 @@ impl HealthMonitor {
         self.started(t);
         let mut r = HealthReport::default();
         self.check_rgb(frame, &mut r);
+        self.last_frame_us = Some(t);
         self.check_dvs(t, window, &mut r);
         self.check_radar(t, &mut r);
         self.check_altimeter(t, &mut r);
+        r
+    }
+
+    /// Assesses the sensors at `t_us`, a deadline at which no APS frame arrived (the watchdog's
+    /// degraded output): RGB is flagged missing (dead if no frame ever came) and zeroed, the
+    /// other sensors are checked as at a frame.
+    pub fn on_missing_frame(&mut self, t_us: i64, window: &[Event]) -> HealthReport {
+        self.started(t_us);
+        let mut r = HealthReport::default();
+        let period = 1e6 / self.cfg.aps_rate_hz;
+        let threshold = (self.cfg.aps_max_gap_periods * period).round() as i64;
+        let fault = match self.last_frame_us {
+            Some(last) => Fault {
+                modality: Modality::Rgb,
+                kind: FaultKind::MissingFrames,
+                reason: format!(
+                    "no APS frame for {:.1} ms (frames every {:.1} ms)",
+                    Self::gap(t_us, last) as f64 * 1e-3,
+                    period * 1e-3
+                ),
+            },
+            None => Fault {
+                modality: Modality::Rgb,
+                kind: FaultKind::Dead,
+                reason: self
+                    .dead(t_us, threshold, "APS frame")
+                    .unwrap_or_else(|| "no APS frame since start-up".to_string()),
+            },
+        };
+        r.push_zeroing(fault);
+        self.check_dvs(t_us, window, &mut r);
+        self.check_radar(t_us, &mut r);
+        self.check_altimeter(t_us, &mut r);
         r
     }
 
@@ -403,7 +529,18 @@ impl HealthMonitor {
 
     fn check_dvs(&mut self, t: i64, window: &[Event], r: &mut HealthReport) {
         let t0 = t - uavsafe_data::dvs::DVS_WINDOW_US;
-        let since = t - self.last_event_us.or(self.start_us).unwrap_or(t);
+        if self.last_event_us.is_none()
+            && let Some(reason) = self.dead(t, self.cfg.dvs_silence_us, "DVS event")
+        {
+            r.push_zeroing(Fault {
+                modality: Modality::Dvs,
+                kind: FaultKind::Dead,
+                reason,
+            });
+            self.reset_streaks();
+            return;
+        }
+        let since = Self::gap(t, self.last_event_us.unwrap_or(t));
         if since > self.cfg.dvs_silence_us {
             r.faults.push(Fault {
                 modality: Modality::Dvs,
@@ -511,11 +648,27 @@ impl HealthMonitor {
     }
 
     fn check_radar(&mut self, t: i64, r: &mut HealthReport) {
+        let max_gap = self.cfg.radar_max_gap_periods * 1e6 / self.cfg.radar_rate_hz;
         let Some(last) = self.last_sync_us else {
+            // Dead from power-on: neither a pulse nor a detection. Only where the pulse is wired:
+            // without it, no detection is also what an empty scene gives.
+            if self.cfg.radar_sync_expected
+                && self.last_detection_us.is_none()
+                && let Some(reason) = self.dead(
+                    t,
+                    max_gap.round() as i64,
+                    "radar frame-start pulse or detection",
+                )
+            {
+                r.push_zeroing(Fault {
+                    modality: Modality::Radar,
+                    kind: FaultKind::Dead,
+                    reason,
+                });
+            }
             return;
         };
-        let max_gap = self.cfg.radar_max_gap_periods * 1e6 / self.cfg.radar_rate_hz;
-        let gap = (t - last) as f64;
+        let gap = Self::gap(t, last) as f64;
         if gap > max_gap {
             r.faults.push(Fault {
                 modality: Modality::Radar,
@@ -536,9 +689,18 @@ impl HealthMonitor {
             r.zeroing.radar = true;
             return;
         }
-        let last = self.last_alt.map(|s| s.t_us).or(self.start_us).unwrap_or(t);
         let max_gap = (1.5e6 / self.cfg.altimeter_rate_hz) as i64 + self.cfg.altimeter_jitter_us;
-        let gap = t - last;
+        let Some(last) = self.last_alt.map(|s| s.t_us) else {
+            if let Some(reason) = self.dead(t, max_gap, "altimeter reading") {
+                r.push_zeroing(Fault {
+                    modality: Modality::Altimeter,
+                    kind: FaultKind::Dead,
+                    reason,
+                });
+            }
+            return;
+        };
+        let gap = Self::gap(t, last);
         if gap > max_gap {
             r.faults.push(Fault {
                 modality: Modality::Altimeter,
@@ -549,7 +711,7 @@ impl HealthMonitor {
                     1e3 / self.cfg.altimeter_rate_hz
                 ),
             });
-            if gap > ALTIMETER_MAX_GAP_US || self.last_alt.is_none() {
+            if gap > ALTIMETER_MAX_GAP_US {
                 r.zeroing.radar = true;
             }
         }
@@ -607,7 +769,12 @@ mod tests {
 
     #[test]
     fn dvs_silence_hot_pixel_and_zeroing() {
-        let mut m = HealthMonitor::new(HealthConfig::default(), 8, 4);
+        // No radar in this test (else it is dead from start-up after 50 ms).
+        let cfg = HealthConfig {
+            radar_sync_expected: false,
+            ..HealthConfig::default()
+        };
+        let mut m = HealthMonitor::new(cfg, 8, 4);
         let lit = |k: usize| (k * 13 % 250) as u8;
         m.on_events(&[ev(100, 0, 0)]);
         assert!(m.on_frame(&frame(20_000, lit), &[]).faults.is_empty());

@@ -3,6 +3,8 @@
 //! - [`replay`]: the streams in time order and the input tensor T at each RGB frame, built as
 //!   training builds it, never looking ahead.
 //! - [`health`]: the sensor-health monitor (flags with reasons, zeroing of failed modalities).
+//! - [`watchdog`]: the clock, timing checks of every stream (backwards, ahead) and the output
+//!   deadline, so that a stopped APS stream still gives one degraded output per frame period.
 //! - [`detector`]: the loop over frames with an inference closure, per-frame results and a summary.
 //! - [`latency`]: mean, std and p99 of per-frame times. [`annotate`]: an annotated GIF.
 //!
@@ -14,8 +16,10 @@ pub mod error;
 pub mod health;
 pub mod latency;
 pub mod replay;
+pub mod watchdog;
 
 pub use detector::{DetectOptions, DetectSummary, FrameResult, Inference, detect};
 pub use error::LiveError;
 pub use health::{Fault, FaultKind, HealthConfig, HealthMonitor, HealthReport, Modality, Zeroing};
 pub use replay::{LiveFrame, LiveItem, LiveStream, LiveTensorizer, Replay};
+pub use watchdog::Watchdog;

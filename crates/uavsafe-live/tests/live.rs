@@ -216,6 +216,7 @@ fn every_simulated_fault_is_flagged_within_three_frames() {
                 assert!(z.radar, "{cond}: radar not zeroed for a wrong height")
             }
             Modality::Altimeter => {}
+            Modality::Model => unreachable!("no simulated fault is a model fault"),
         }
         eprintln!(
             "{cond}: flagged {hit} frame(s) after onset frame {k0}: {}",

@@ -163,7 +163,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         },
         |r, f| {
             pb.inc(1);
-            let label = rec.label(r.frame);
+            // A missing frame (the watchdog's output for an APS period without a frame) has no label.
+            let label = if r.missing { None } else { rec.label(r.frame) };
             let line = Line {
                 result: r,
                 true_present: label.map(|l| l.present),
@@ -207,6 +208,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         summary.latency_ms_p99,
         summary.faults_flagged
     );
+    if summary.missing_frames + summary.non_finite_outputs > 0 || summary.items_rejected > 0 {
+        eprintln!(
+            "watchdog: {} output(s) without an APS frame, {} non-finite model output(s), {} \
+             sensor item(s) dropped for their timestamps, {} DVS event(s) dropped from a full buffer",
+            summary.missing_frames,
+            summary.non_finite_outputs,
+            summary.items_rejected,
+            summary.events_dropped
+        );
+    }
     println!("{}", serde_json::to_string(&summary)?);
     Ok(())
 }
