@@ -1,9 +1,15 @@
 //! End-to-end tests of the `uavsafe` binary: `inspect` on the real capture files of
 //! ../shared/data, and the whole experiment (simulate → train → evaluate → report) on the `tiny`
-//! preset, run twice to check that a finished experiment is resumed, not redone.
+//! preset, run twice to check that a finished experiment is resumed, not redone, and run a third
+//! time beside it as a child process SIGKILLed at every stage and resumed, which must end with the
+//! same predictions and report.
 
+use std::io::Read;
+use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_uavsafe"))
@@ -97,10 +103,229 @@ fn inspect_a_file_of_neither_format_is_an_error_saying_what_was_tried() {
     }
 }
 
+/// Where [`kill_and_resume`] kills the experiment: a stage, and how it is recognised from the
+/// child's progress lines (stderr) so far and the files under its OUT folder.
+struct KillPoint {
+    stage: &'static str,
+    now: fn(&[String], &Path) -> bool,
+}
+
+/// Recording folders under `dir` that are complete (have their `recording.toml`).
+fn complete_recordings(dir: &Path) -> usize {
+    std::fs::read_dir(dir).map_or(0, |entries| {
+        entries
+            .flatten()
+            .filter(|e| e.path().join("recording.toml").is_file())
+            .count()
+    })
+}
+
+/// Every path under `dir`, relative to it, sorted.
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if e.file_type().unwrap().is_dir() {
+                stack.push(p.clone());
+            }
+            out.push(p.strip_prefix(dir).unwrap().to_path_buf());
+        }
+    }
+    out.sort();
+    out
+}
+
+const KILL_POINTS: [KillPoint; 6] = [
+    KillPoint {
+        stage: "simulation (one acquisition done, the others in progress)",
+        now: |_, out| {
+            complete_recordings(&out.join("data")) >= 1 && !out.join("data/dataset.toml").exists()
+        },
+    },
+    KillPoint {
+        stage: "simulation of the test conditions (one done)",
+        now: |log, out| {
+            log.iter().any(|l| l.contains("again under"))
+                && std::fs::read_dir(out.join("conditions"))
+                    .map_or(false, |d| d.flatten().any(|c| complete_recordings(&c.path()) >= 1))
+        },
+    },
+    KillPoint {
+        stage: "tensor building",
+        now: |log, _| log.iter().any(|l| l.contains("building the input tensors")),
+    },
+    KillPoint {
+        stage: "training (after the first epoch)",
+        now: |log, _| log.iter().any(|l| l.contains(" box epoch 1:")),
+    },
+    KillPoint {
+        stage: "evaluation (first predictions written)",
+        now: |_, out| {
+            out.join("runs").is_dir()
+                && walk(&out.join("runs"))
+                    .iter()
+                    .any(|p| p.ends_with("predictions.json"))
+        },
+    },
+    KillPoint {
+        stage: "aggregation and report",
+        now: |log, _| log.iter().any(|l| l.contains("aggregating")),
+    },
+];
+
+/// Runs the tiny experiment into `out` as a child process, SIGKILLs it at each of
+/// [`KILL_POINTS`] in turn (each kill in the run resumed from the previous one), then runs it to
+/// completion. Returns the progress log of every attempt.
+fn kill_and_resume(out: &Path) -> Vec<String> {
+    let mut logs = Vec::new();
+    for point in KILL_POINTS {
+        let mut child = bin()
+            .args(["experiment", "--preset", "tiny", "--out"])
+            .arg(out)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut stderr = child.stderr.take().unwrap();
+        let (tx, rx) = mpsc::channel();
+        let reader = std::thread::spawn(move || {
+            let mut buf = [0u8; 4096];
+            let mut line = Vec::new();
+            while let Ok(n) = stderr.read(&mut buf) {
+                if n == 0 {
+                    break;
+                }
+                for &b in &buf[..n] {
+                    if b == b'\n' || b == b'\r' {
+                        let _ = tx.send(String::from_utf8_lossy(&line).into_owned());
+                        line.clear();
+                    } else {
+                        line.push(b);
+                    }
+                }
+            }
+        });
+        let mut log = Vec::new();
+        let started = Instant::now();
+        let status = loop {
+            log.extend(rx.try_iter());
+            if (point.now)(&log, out) {
+                child.kill().unwrap();
+                break child.wait().unwrap();
+            }
+            if let Some(s) = child.try_wait().unwrap() {
+                break s;
+            }
+            assert!(
+                started.elapsed() < Duration::from_secs(600),
+                "no {} within 10 min:\n{}",
+                point.stage,
+                log.join("\n")
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        };
+        reader.join().unwrap();
+        log.extend(rx.try_iter());
+        assert_eq!(
+            status.signal(),
+            Some(libc::SIGKILL),
+            "the experiment was to be killed during {} but ended with {status}:\n{}",
+            point.stage,
+            log.join("\n")
+        );
+        logs.push(format!("killed during {}:\n{}", point.stage, log.join("\n")));
+    }
+    let last = bin()
+        .args(["experiment", "--preset", "tiny", "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(
+        last.status.success(),
+        "the resumed experiment failed:\n{}\n{}",
+        logs.join("\n"),
+        String::from_utf8_lossy(&last.stderr)
+    );
+    logs.push(String::from_utf8_lossy(&last.stderr).into_owned());
+    logs
+}
+
+/// `OUT/report.md` with what may differ between two runs of one experiment replaced: the output
+/// folder's path (in the notes), the wall time of the whole run and the per-stage wall and CPU
+/// seconds (the stage names stay). Nothing else is excluded.
+fn comparable_report(out: &Path) -> String {
+    let text = std::fs::read_to_string(out.join("report.md"))
+        .unwrap()
+        .replace(out.to_str().unwrap(), "OUT");
+    let mut timings = false;
+    let mut lines = Vec::new();
+    for l in text.lines() {
+        if l.starts_with("## ") {
+            timings = l == "## Time per stage";
+        }
+        if let Some(rest) = l.strip_prefix("Wall time ") {
+            lines.push(format!("Wall time (excluded){}", &rest[rest.find(';').unwrap_or(0)..]));
+        } else if timings && l.starts_with("| ") && !l.starts_with("| Stage") {
+            lines.push(l.split(" | ").next().unwrap().to_string());
+        } else {
+            lines.push(l.to_string());
+        }
+    }
+    lines.join("\n")
+}
+
+/// The killed and resumed experiment in `killed` ended where the uninterrupted one in `reference`
+/// did: byte-identical predictions of every run, the same report but for timing, no temporary
+/// left behind.
+fn assert_same_outcome(reference: &Path, killed: &Path, logs: &[String]) {
+    let preds = |out: &Path| -> Vec<PathBuf> {
+        walk(&out.join("runs"))
+            .into_iter()
+            .filter(|p| p.ends_with("predictions.json"))
+            .collect()
+    };
+    let want = preds(reference);
+    assert_eq!(want.len(), 5, "{want:?}");
+    assert_eq!(preds(killed), want);
+    for p in &want {
+        assert!(
+            std::fs::read(reference.join("runs").join(p)).unwrap()
+                == std::fs::read(killed.join("runs").join(p)).unwrap(),
+            "{} differs after the kills:\n{}",
+            p.display(),
+            logs.join("\n")
+        );
+    }
+    let (a, b) = (comparable_report(reference), comparable_report(killed));
+    if a != b {
+        let diff: Vec<String> = a
+            .lines()
+            .zip(b.lines())
+            .filter(|(x, y)| x != y)
+            .map(|(x, y)| format!("- {x}\n+ {y}"))
+            .collect();
+        panic!("report.md differs after the kills:\n{}", diff.join("\n"));
+    }
+    let left: Vec<PathBuf> = walk(killed)
+        .into_iter()
+        .filter(|p| p.file_name().is_some_and(uavsafe_fs::is_temporary_name))
+        .collect();
+    assert!(left.is_empty(), "temporaries left behind: {left:?}");
+}
+
 #[test]
-fn tiny_experiment_runs_end_to_end_and_resumes() {
+fn tiny_experiment_runs_end_to_end_resumes_and_survives_sigkill() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("exp");
+    // The killed run goes on beside the uninterrupted one, which is its reference (one tiny run
+    // is about a minute on 2 cores; the two share them).
+    let killed_dir = dir.path().join("killed");
+    let killer = {
+        let killed_dir = killed_dir.clone();
+        std::thread::spawn(move || kill_and_resume(&killed_dir))
+    };
     let run = || {
         bin()
             .args(["experiment", "--preset", "tiny", "--out"])
@@ -192,6 +417,9 @@ fn tiny_experiment_runs_end_to_end_and_resumes() {
         !log.contains("simulating"),
         "nothing is simulated again:\n{log}"
     );
+
+    let logs = killer.join().expect("the kill sequence");
+    assert_same_outcome(&out_dir, &killed_dir, &logs);
 }
 
 #[test]

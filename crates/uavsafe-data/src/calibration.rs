@@ -67,6 +67,11 @@ pub struct Calibration {
     pub ground_depth: GroundDepth,
 }
 
+/// First line of a written `calibration.toml`, before the CRC-32 (8 hex digits) of the rest: a
+/// TOML comment, so that any reader parses the file, and the check that a cut file is caught (TOML
+/// cut within its last number, or before an optional table, still parses).
+const CHECKSUM_LINE: &str = "# crc32 ";
+
 /// `calibration.toml` as written, old (`slant_correction`) or new (`[ground_depth]`).
 #[derive(Deserialize)]
 struct CalibrationToml {
@@ -129,8 +134,33 @@ pub struct Correspondence {
 
 impl Calibration {
     /// Reads a `calibration.toml`.
+    /// A file whose first line is a checksum line (as [`Calibration::save`] writes it) must
+    /// match it; files without one (written by hand or by older versions) are parsed as they are.
     pub fn load(path: &Path) -> Result<Self, DataError> {
         let text = std::fs::read_to_string(path).map_err(|e| DataError::io(path, e))?;
+        if let Some(rest) = text.strip_prefix(CHECKSUM_LINE) {
+            let stated = rest
+                .get(..8)
+                .and_then(|h| u32::from_str_radix(h, 16).ok());
+            let body = rest.split_once('\n').map(|(_, b)| b);
+            let (Some(stated), Some(body)) = (stated, body) else {
+                return Err(DataError::parse(
+                    path,
+                    1,
+                    "checksum line without 8 hex digits and a newline: the file is cut",
+                ));
+            };
+            let found = crc32fast::hash(body.as_bytes());
+            if found != stated {
+                return Err(DataError::parse(
+                    path,
+                    0,
+                    format!(
+                        "CRC-32 of the content is {found:08x}, the first line says {stated:08x}: the file is cut or was edited (after editing by hand, delete the first line)"
+                    ),
+                ));
+            }
+        }
         let c: Calibration = toml::from_str(&text).map_err(|e| {
             let line = e
                 .span()
@@ -148,10 +178,16 @@ impl Calibration {
         Ok(c)
     }
 
-    /// Writes a `calibration.toml`.
+    /// Writes a `calibration.toml` (atomically), its first line the checksum of the rest.
     pub fn save(&self, path: &Path) -> Result<(), DataError> {
-        let text = toml::to_string_pretty(self).expect("calibration serialises");
-        std::fs::write(path, text).map_err(|e| DataError::io(path, e))
+        let body = toml::to_string_pretty(self).map_err(|e| {
+            DataError::invalid(path.display().to_string(), format!("serialising: {e}"))
+        })?;
+        let text = format!(
+            "{CHECKSUM_LINE}{:08x} of the lines below; delete this line after editing them by hand\n{body}",
+            crc32fast::hash(body.as_bytes())
+        );
+        Ok(uavsafe_fs::write_atomic(path, text.as_bytes())?)
     }
 
     /// The projector for recordings with radar range `d_max_m`.

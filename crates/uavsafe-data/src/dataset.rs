@@ -1,5 +1,7 @@
 //! `dataset.toml`: the list of recordings of a dataset folder with their set, difficulty and mode
-//! (DESIGN.md §5).
+//! (DESIGN.md §5). The file starts with `recording_count`, the number of `[[recording]]` tables
+//! that follow: a file cut at a table boundary still parses as TOML, and the count tells it from a
+//! smaller dataset (hand-written files may leave the count out).
 
 use std::path::{Path, PathBuf};
 
@@ -35,6 +37,16 @@ pub struct DatasetManifest {
     pub recordings: Vec<DatasetEntry>,
 }
 
+/// `dataset.toml` as written: the manifest and the count that makes a cut file detectable.
+#[derive(Serialize, Deserialize)]
+struct ManifestFile {
+    /// Number of `[[recording]]` tables (written first; absent in hand-written files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    recording_count: Option<usize>,
+    #[serde(default)]
+    recording: Vec<DatasetEntry>,
+}
+
 impl DatasetManifest {
     /// Reads `<dir>/dataset.toml`; a duplicate name is an error.
     pub fn load(dir: &Path) -> Result<Self, DataError> {
@@ -46,16 +58,38 @@ impl DatasetManifest {
             },
             _ => DataError::io(&path, e),
         })?;
-        let m: DatasetManifest = toml::from_str(&text).map_err(|e| {
+        if text.trim().is_empty() {
+            return Err(DataError::parse(
+                &path,
+                0,
+                "the file is empty: expected `recording_count` and the `[[recording]]` tables (a cut file?)",
+            ));
+        }
+        let file: ManifestFile = toml::from_str(&text).map_err(|e| {
             let line = e
                 .span()
                 .map(|s| text[..s.start.min(text.len())].lines().count().max(1) as u64)
                 .unwrap_or(0);
             DataError::parse(&path, line, e.message().to_string())
         })?;
+        if let Some(n) = file.recording_count
+            && n != file.recording.len()
+        {
+            return Err(DataError::parse(
+                &path,
+                text.lines().count() as u64,
+                format!(
+                    "{} `[[recording]]` tables where `recording_count` says {n}: the file is cut or was edited; expected {n}",
+                    file.recording.len()
+                ),
+            ));
+        }
+        let m = DatasetManifest {
+            recordings: file.recording,
+        };
         let mut names = std::collections::HashSet::new();
         for r in &m.recordings {
-            if let Some(why) = crate::name::name_problem(&r.name) {
+            if let Some(why) = uavsafe_fs::name::name_problem(&r.name) {
                 return Err(DataError::parse(
                     &path,
                     0,
@@ -65,7 +99,7 @@ impl DatasetManifest {
                     ),
                 ));
             }
-            if let Some(why) = crate::name::relative_path_problem(&r.path) {
+            if let Some(why) = uavsafe_fs::name::relative_path_problem(&r.path) {
                 return Err(DataError::parse(
                     &path,
                     0,
@@ -87,11 +121,17 @@ impl DatasetManifest {
         Ok(m)
     }
 
-    /// Writes `<dir>/dataset.toml`.
+    /// Writes `<dir>/dataset.toml` (atomically, with its `recording_count`).
     pub fn save(&self, dir: &Path) -> Result<(), DataError> {
         let path = dir.join(DATASET_FILE);
-        let text = toml::to_string_pretty(self).expect("manifest serialises");
-        std::fs::write(&path, text).map_err(|e| DataError::io(&path, e))
+        let file = ManifestFile {
+            recording_count: Some(self.recordings.len()),
+            recording: self.recordings.clone(),
+        };
+        let text = toml::to_string_pretty(&file).map_err(|e| {
+            DataError::invalid(path.display().to_string(), format!("serialising: {e}"))
+        })?;
+        Ok(uavsafe_fs::write_atomic(&path, text.as_bytes())?)
     }
 
     /// Builds a manifest from the recording folders directly under `dir` (sorted by name).
@@ -99,7 +139,12 @@ impl DatasetManifest {
         let mut recordings = Vec::new();
         let entries = std::fs::read_dir(dir).map_err(|e| DataError::io(dir, e))?;
         for entry in entries {
-            let p = entry.map_err(|e| DataError::io(dir, e))?.path();
+            let entry = entry.map_err(|e| DataError::io(dir, e))?;
+            // A folder being written (or left by a killed writer) is not a recording.
+            if uavsafe_fs::is_temporary_name(&entry.file_name()) {
+                continue;
+            }
+            let p = entry.path();
             if !p.join(crate::recording::META_FILE).is_file() {
                 continue;
             }
@@ -153,6 +198,51 @@ mod tests {
             err.contains("dataset.toml") && err.contains("twice"),
             "{err}"
         );
+    }
+
+    /// A kill could once leave `dataset.toml` cut anywhere; a cut file cut at a `[[recording]]`
+    /// boundary is still valid TOML. Every cut of a written manifest, at every byte, is now an
+    /// error naming the file, or (only the final newline cut) the same manifest.
+    #[test]
+    fn a_cut_manifest_is_an_error_never_a_smaller_dataset() {
+        let d = tempfile::tempdir().unwrap();
+        let e = |name: &str, mode| DatasetEntry {
+            name: name.into(),
+            path: name.into(),
+            set: name.rsplit_once('-').unwrap().0.into(),
+            difficulty: Difficulty::Challenging,
+            mode,
+        };
+        let m = DatasetManifest {
+            recordings: vec![
+                e("f-aisles-1", Mode::Fly),
+                e("h-wall-2", Mode::Hover),
+                e("f-gate-3", Mode::Fly),
+            ],
+        };
+        m.save(d.path()).unwrap();
+        let path = d.path().join(DATASET_FILE);
+        let full = std::fs::read_to_string(&path).unwrap();
+        assert!(full.starts_with("recording_count = 3\n"), "{full}");
+        let boundaries: Vec<usize> = full.match_indices("[[recording]]").map(|(i, _)| i).collect();
+        assert_eq!(boundaries.len(), 3);
+        // The cut the issue describes: at a table boundary, before the last table.
+        std::fs::write(&path, &full[..boundaries[2]]).unwrap();
+        let err = DatasetManifest::load(d.path()).unwrap_err().to_string();
+        assert!(
+            err.contains("dataset.toml") && err.contains("recording_count") && err.contains("cut"),
+            "{err}"
+        );
+        for cut in 0..full.len() {
+            std::fs::write(&path, &full[..cut]).unwrap();
+            match DatasetManifest::load(d.path()) {
+                Ok(back) => assert_eq!(back, m, "cut at byte {cut} loaded as another dataset"),
+                Err(err) => assert!(err.to_string().contains("dataset.toml"), "{err}"),
+            }
+        }
+        // A hand-written file without the count still loads.
+        std::fs::write(&path, full.replace("recording_count = 3\n", "")).unwrap();
+        assert_eq!(DatasetManifest::load(d.path()).unwrap(), m);
     }
 
     #[test]

@@ -49,6 +49,9 @@ pub enum DataError {
         /// What is wrong and what was expected.
         msg: String,
     },
+    /// An atomic write or folder publication failed (it names the path).
+    #[error(transparent)]
+    Fs(#[from] uavsafe_fs::FsError),
     /// Writing or encoding an image failed.
     #[error("{path}: image: {source}")]
     Image {

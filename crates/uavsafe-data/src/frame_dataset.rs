@@ -67,7 +67,10 @@ struct Cache {
     entry: u64,
 }
 
-const CACHE_MAGIC: &[u8; 8] = b"UAVSTC01";
+/// Version 2: each entry is `[written: u8][crc32 of the payload: u32 LE][payload]`.
+const CACHE_MAGIC: &[u8; 8] = b"UAVSTC02";
+/// Bytes before an entry's payload: the written flag and the checksum.
+const ENTRY_PREFIX: usize = 5;
 const CACHE_HEADER: u64 = 64;
 
 struct Entry {
@@ -194,7 +197,7 @@ impl FrameDataset {
         };
         let path = c.dir.join(format!("{}-{h:016x}.{ext}", rec.meta().name));
         let n = index.frames.len() as u64;
-        let entry = 1 + (builder.len() * c.dtype.bytes()) as u64;
+        let entry = (ENTRY_PREFIX + builder.len() * c.dtype.bytes()) as u64;
         let mut header = [0u8; CACHE_HEADER as usize];
         header[..8].copy_from_slice(CACHE_MAGIC);
         header[8..16].copy_from_slice(&n.to_le_bytes());
@@ -316,7 +319,12 @@ impl FrameDataset {
         if buf[0] != 1 {
             return Ok(None);
         }
-        let payload = &buf[1..];
+        let payload = &buf[ENTRY_PREFIX..];
+        let sum = u32::from_le_bytes([buf[1], buf[2], buf[3], buf[4]]);
+        if crc32fast::hash(payload) != sum {
+            // Torn by a crash or corrupted on disk: rebuilt by the caller, never trusted.
+            return Ok(None);
+        }
         let t: Vec<f32> = match c.dtype {
             CacheDtype::U8 => payload.iter().map(|&b| b as f32 / 255.0).collect(),
             CacheDtype::F16 => payload
@@ -331,7 +339,7 @@ impl FrameDataset {
     fn cache_write(c: &Cache, j: u64, t: &[f32], src: &Path) -> Result<(), DataError> {
         let at = CACHE_HEADER + j * c.entry;
         let mut buf = Vec::with_capacity(c.entry as usize);
-        buf.push(0u8);
+        buf.extend_from_slice(&[0u8; ENTRY_PREFIX]);
         match c.dtype {
             CacheDtype::U8 => {
                 buf.extend(t.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8))
@@ -342,6 +350,8 @@ impl FrameDataset {
                 }
             }
         }
+        let sum = crc32fast::hash(&buf[ENTRY_PREFIX..]);
+        buf[1..ENTRY_PREFIX].copy_from_slice(&sum.to_le_bytes());
         c.file
             .write_all_at(&buf, at)
             .map_err(|e| DataError::io(src, e))?;

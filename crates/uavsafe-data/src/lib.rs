@@ -20,7 +20,6 @@ pub mod homography;
 pub mod label;
 pub mod merged;
 pub mod meta;
-pub mod name;
 pub mod packet_index;
 pub mod preview;
 pub mod projection;

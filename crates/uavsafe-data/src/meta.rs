@@ -133,7 +133,7 @@ impl RecordingMeta {
     /// Checks the version and that the numbers are usable.
     pub fn validate(&self, path: &Path) -> Result<(), DataError> {
         let bad = |msg: String| Err(DataError::parse(path, 0, msg));
-        if let Some(why) = crate::name::name_problem(&self.name) {
+        if let Some(why) = uavsafe_fs::name::name_problem(&self.name) {
             return bad(format!(
                 "name = {:?} {why}; expected one folder name (it names output files)",
                 self.name

@@ -2,8 +2,6 @@
 //! negative, and the radar columns over the (dimmed) image — as a PNG, or a frame range as an
 //! animated GIF.
 
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::Path;
 
 use image::codecs::gif::{GifEncoder, Repeat};
@@ -65,14 +63,16 @@ pub fn render(s: &Sample) -> RgbImage {
     img
 }
 
-/// Writes the PNG preview of `s` to `path`.
+/// Writes the PNG preview of `s` to `path` (atomically, [`uavsafe_fs::write_atomic_with`]).
 pub fn preview_png(s: &Sample, path: &Path) -> Result<(), DataError> {
-    render(s)
-        .save_with_format(path, image::ImageFormat::Png)
-        .map_err(|source| DataError::Image {
-            path: path.to_path_buf(),
-            source,
-        })
+    let img = render(s);
+    uavsafe_fs::write_atomic_with(path, |tmp| {
+        img.save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|source| DataError::Image {
+                path: path.to_path_buf(),
+                source,
+            })
+    })
 }
 
 /// Writes an animated GIF of samples `range` of `ds` to `path`, `frame_ms` per frame, looping.
@@ -91,19 +91,23 @@ pub fn preview_gif(
             ),
         ));
     }
-    let file = File::create(path).map_err(|e| DataError::io(path, e))?;
-    let mut enc = GifEncoder::new_with_speed(BufWriter::new(file), 10);
-    let img_err = |source| DataError::Image {
-        path: path.to_path_buf(),
-        source,
-    };
-    enc.set_repeat(Repeat::Infinite).map_err(img_err)?;
-    for i in range {
-        let rgba: RgbaImage = image::DynamicImage::ImageRgb8(render(&ds.get(i)?)).to_rgba8();
-        let frame = image::Frame::from_parts(rgba, 0, 0, Delay::from_numer_denom_ms(frame_ms, 1));
-        enc.encode_frame(frame).map_err(img_err)?;
+    let mut file = uavsafe_fs::AtomicFile::create(path)?;
+    {
+        let mut enc = GifEncoder::new_with_speed(&mut file, 10);
+        let img_err = |source| DataError::Image {
+            path: path.to_path_buf(),
+            source,
+        };
+        enc.set_repeat(Repeat::Infinite).map_err(img_err)?;
+        for i in range {
+            let rgba: RgbaImage = image::DynamicImage::ImageRgb8(render(&ds.get(i)?)).to_rgba8();
+            let frame =
+                image::Frame::from_parts(rgba, 0, 0, Delay::from_numer_denom_ms(frame_ms, 1));
+            enc.encode_frame(frame).map_err(img_err)?;
+        }
+        // Dropping the encoder writes the GIF trailer, before the file is published.
     }
-    Ok(())
+    Ok(file.commit()?)
 }
 
 #[cfg(test)]

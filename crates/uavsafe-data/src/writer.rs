@@ -1,8 +1,10 @@
-//! [`RecordingWriter`]: writes a recording folder v1 atomically (into `<dir>.partial`, renamed to
-//! `<dir>` by [`RecordingWriter::finish`]), so a killed run never leaves a half recording that looks whole.
+//! [`RecordingWriter`]: writes a recording folder v1 atomically (into a temporary folder beside
+//! `<dir>`, fsynced and renamed to `<dir>` by [`RecordingWriter::finish`],
+//! [`uavsafe_fs::PendingDir`]), so a killed run never leaves a half recording that looks whole.
 
 use std::path::{Path, PathBuf};
 
+use uavsafe_fs::PendingDir;
 use uavsafe_sensors::aedat::{AedatWriter, Compression, StreamKind, StreamSpec};
 use uavsafe_sensors::{Detection, Event, Frame, Imu, Trigger};
 
@@ -27,7 +29,7 @@ pub mod stream_id {
 /// Writes one recording folder. Rows of each CSV stream must come in non-decreasing time
 /// (an earlier row is an error, so that the reader never has to reject the file).
 pub struct RecordingWriter {
-    dir: PathBuf,
+    pending: PendingDir,
     partial: PathBuf,
     meta: RecordingMeta,
     aedat: AedatWriter<std::io::BufWriter<std::fs::File>>,
@@ -37,16 +39,16 @@ pub struct RecordingWriter {
     last: [Option<i64>; 3],
 }
 
-/// The `<dir>.partial` folder a recording is written into.
-pub fn partial_path(dir: &Path) -> PathBuf {
+/// The `<dir>.partial` folder that versions before [`uavsafe_fs`] wrote a recording into.
+fn legacy_partial_path(dir: &Path) -> PathBuf {
     let mut name = dir.file_name().unwrap_or_default().to_os_string();
     name.push(".partial");
     dir.with_file_name(name)
 }
 
 impl RecordingWriter {
-    /// Starts writing `dir`. Fails if `dir` already exists; a stale `<dir>.partial` of a killed run
-    /// is removed first.
+    /// Starts writing `dir`. Fails if `dir` already exists; the temporary folders of killed
+    /// writers of `dir` are removed first.
     pub fn create(dir: &Path, meta: &RecordingMeta) -> Result<Self, DataError> {
         meta.validate(&dir.join(META_FILE))?;
         if dir.exists() {
@@ -55,11 +57,12 @@ impl RecordingWriter {
                 "recording folder already exists; remove it first",
             ));
         }
-        let partial = partial_path(dir);
-        if partial.exists() {
-            std::fs::remove_dir_all(&partial).map_err(|e| DataError::io(&partial, e))?;
+        let legacy = legacy_partial_path(dir);
+        if legacy.exists() {
+            std::fs::remove_dir_all(&legacy).map_err(|e| DataError::io(&legacy, e))?;
         }
-        std::fs::create_dir_all(&partial).map_err(|e| DataError::io(&partial, e))?;
+        let pending = PendingDir::create(dir)?;
+        let partial = pending.path().to_path_buf();
         let size = Some((meta.intrinsics.width as u16, meta.intrinsics.height as u16));
         let spec = |name: &str, kind| StreamSpec {
             name: name.to_string(),
@@ -74,7 +77,7 @@ impl RecordingWriter {
         ];
         let aedat = AedatWriter::create(partial.join(AEDAT_FILE), &streams, Compression::Lz4)?;
         Ok(RecordingWriter {
-            dir: dir.to_path_buf(),
+            pending,
             radar: CsvWriter::create(&partial.join(RADAR_FILE), &RADAR_COLUMNS)?,
             altimeter: CsvWriter::create(&partial.join(ALTIMETER_FILE), &ALTIMETER_COLUMNS)?,
             labels: CsvWriter::create(&partial.join(LABELS_FILE), &LABEL_COLUMNS)?,
@@ -191,8 +194,24 @@ impl RecordingWriter {
         self.labels.label(l)
     }
 
-    /// Completes the AEDAT file and the CSVs, writes `recording.toml` and renames
-    /// `<dir>.partial` to `<dir>`.
+    /// Adds a file `name` that is not part of format v1 (e.g. a calibration recording's
+    /// `reflector.csv`), published with the folder.
+    pub fn add_file(&mut self, name: &str, bytes: &[u8]) -> Result<(), DataError> {
+        let path = self.partial.join(name);
+        if let Some(why) = uavsafe_fs::name::name_problem(name)
+            .or(matches!(name, META_FILE | AEDAT_FILE | RADAR_FILE | ALTIMETER_FILE | LABELS_FILE)
+                .then_some("is a file of format v1"))
+        {
+            return Err(DataError::invalid(
+                path.display().to_string(),
+                format!("file name {name:?} {why}; expected another plain file name"),
+            ));
+        }
+        std::fs::write(&path, bytes).map_err(|e| DataError::io(&path, e))
+    }
+
+    /// Completes the AEDAT file and the CSVs, writes `recording.toml` and publishes the folder
+    /// (every file fsynced, renamed to `<dir>`, the parent fsynced).
     pub fn finish(self) -> Result<(), DataError> {
         let aedat = self.aedat.finish()?;
         let file = aedat
@@ -206,6 +225,6 @@ impl RecordingWriter {
         let meta_path = self.partial.join(META_FILE);
         std::fs::write(&meta_path, self.meta.to_toml())
             .map_err(|e| DataError::io(&meta_path, e))?;
-        std::fs::rename(&self.partial, &self.dir).map_err(|e| DataError::io(&self.dir, e))
+        Ok(self.pending.publish()?)
     }
 }

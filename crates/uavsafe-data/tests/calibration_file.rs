@@ -95,6 +95,37 @@ fn ground_depth_round_trips_and_bad_settings_are_errors() {
     assert!(load(dir.path(), &unknown).is_err());
 }
 
+/// A kill could once leave `calibration.toml` cut anywhere (the issue: every resume then failed;
+/// a file cut before `[ground_depth]` or within its last number still parses, as another
+/// calibration). A written file starts with the CRC-32 of the rest: every cut, at every byte,
+/// fails to load with an error naming the file; a flipped digit too; the file without its first
+/// line (edited by hand) loads.
+#[test]
+fn a_cut_calibration_file_is_an_error_never_another_calibration() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = Calibration {
+        ground_depth: GroundDepth::Slant {
+            reflector_height_m: 0.8,
+        },
+        ..load(dir.path(), BODY).unwrap()
+    };
+    let p = dir.path().join("calibration.toml");
+    c.save(&p).unwrap();
+    let full = std::fs::read_to_string(&p).unwrap();
+    assert_eq!(Calibration::load(&p).unwrap(), c);
+    for cut in 0..full.len() {
+        std::fs::write(&p, &full[..cut]).unwrap();
+        let e = Calibration::load(&p).expect_err(&format!("cut at byte {cut} loaded"));
+        assert!(e.to_string().contains("calibration.toml"), "{e}");
+    }
+    std::fs::write(&p, full.replace("cy = 130.0", "cy = 131.0")).unwrap();
+    let e = Calibration::load(&p).unwrap_err().to_string();
+    assert!(e.contains("calibration.toml") && e.contains("CRC-32"), "{e}");
+    let (_, body) = full.split_once('\n').unwrap();
+    std::fs::write(&p, body).unwrap();
+    assert_eq!(Calibration::load(&p).unwrap(), c);
+}
+
 #[test]
 fn the_csv_reflector_height_column_is_optional() {
     let dir = tempfile::tempdir().unwrap();

@@ -96,7 +96,7 @@ fn written_recording_reads_back_and_merges_in_time_order() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("h-wall-1");
     write_recording(&dir, true);
-    assert!(!d.path().join("h-wall-1.partial").exists());
+    assert_eq!(names(d.path()), ["h-wall-1"], "no temporary left");
     let rec = Recording::open(&dir).unwrap();
     assert!(rec.warnings().is_empty(), "{:?}", rec.warnings());
     assert_eq!(rec.meta().name, "h-wall-1");
@@ -135,24 +135,59 @@ fn written_recording_reads_back_and_merges_in_time_order() {
     assert_eq!(n_alt as i64, t_end / 50_000 + 1);
 }
 
+/// Names in `dir`, sorted.
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    v.sort();
+    v
+}
+
 #[test]
-fn unfinished_writer_leaves_only_a_partial_folder() {
+fn an_unfinished_recording_never_appears_under_its_name() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("rec");
     let meta = RecordingMeta::new("rec", "h-wall", Mode::Hover, Difficulty::Easy);
     let mut w = RecordingWriter::create(&dir, &meta).unwrap();
     w.write_altitude(0, 1.0).unwrap();
+    // While it is written, the folder lives under a hidden temporary name.
+    let during = names(d.path());
+    assert_eq!(during.len(), 1);
+    assert!(
+        uavsafe_fs::is_temporary_name(std::ffi::OsStr::new(&during[0])),
+        "{during:?}"
+    );
     drop(w);
     assert!(!dir.exists());
-    assert!(d.path().join("rec.partial").exists());
+    assert!(names(d.path()).is_empty(), "a dropped writer leaves nothing");
     let e = Recording::open(&dir).unwrap_err().to_string();
     assert!(e.contains("recording.toml") && e.contains("missing"), "{e}");
-    // A new run replaces the stale partial folder.
-    RecordingWriter::create(&dir, &meta)
-        .unwrap()
-        .finish()
-        .unwrap();
-    assert!(dir.is_dir() && !d.path().join("rec.partial").exists());
+    // A killed writer's folder (its process is gone) is removed by the next writer.
+    let mut child = std::process::Command::new("true").spawn().unwrap();
+    let dead = child.id();
+    child.wait().unwrap();
+    let stale = d.path().join(format!(".rec.tmp-{dead}-0"));
+    std::fs::create_dir(&stale).unwrap();
+    std::fs::write(stale.join("recording.toml"), "half").unwrap();
+    assert!(
+        uavsafe_data::DatasetManifest::scan(d.path())
+            .unwrap()
+            .recordings
+            .is_empty(),
+        "scan lists no folder in progress"
+    );
+    let mut w = RecordingWriter::create(&dir, &meta).unwrap();
+    w.add_file("reflector.csv", b"t_us,x_m\n").unwrap();
+    assert!(w.add_file("../escape.csv", b"x").is_err());
+    assert!(w.add_file("labels.csv", b"x").is_err());
+    w.finish().unwrap();
+    assert_eq!(names(d.path()), ["rec"]);
+    assert_eq!(
+        std::fs::read_to_string(dir.join("reflector.csv")).unwrap(),
+        "t_us,x_m\n"
+    );
 }
 
 #[test]
@@ -289,6 +324,32 @@ fn frame_dataset_reads_lazily_and_the_cache_gives_the_same_samples() {
         .unwrap();
         let b = second.get(3).unwrap();
         assert_eq!(a, b);
+        // A corrupt entry (one payload byte flipped, as a torn write or a bad disk leaves it) and
+        // a cut file are rebuilt, never served.
+        let ext = if dtype == CacheDtype::U8 { "u8" } else { "f16" };
+        let file = std::fs::read_dir(&cache.dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.extension().is_some_and(|x| x == ext))
+            .expect("a cache file");
+        let mut bytes = std::fs::read(&file).unwrap();
+        let entry = (bytes.len() - 64) / first.len();
+        let at = 64 + 3 * entry + entry / 2;
+        bytes[at] ^= 0x5a;
+        std::fs::write(&file, &bytes).unwrap();
+        let open = || {
+            FrameDataset::new(
+                std::slice::from_ref(&dir),
+                TensorSpec { downscale: 2 },
+                None,
+                Some(&cache),
+            )
+            .unwrap()
+        };
+        assert_eq!(open().get(3).unwrap(), a, "corrupt entry served");
+        assert_eq!(std::fs::read(&file).unwrap()[at], bytes[at] ^ 0x5a, "entry rebuilt");
+        std::fs::write(&file, &bytes[..bytes.len() / 2]).unwrap();
+        assert_eq!(open().get(3).unwrap(), a, "cut cache served");
         for (x, y) in a.tensor.iter().zip(&s.tensor) {
             assert!((x - y).abs() <= tol, "{x} vs {y}");
         }

@@ -22,6 +22,9 @@ pub enum DeployError {
     /// The dataset's calibration could not be found or estimated.
     #[error(transparent)]
     Experiment(#[from] uavsafe_experiment::ExperimentError),
+    /// An atomic write failed (it names the path).
+    #[error(transparent)]
+    Fs(#[from] uavsafe_fs::FsError),
     /// Metrics could not be computed.
     #[error(transparent)]
     Eval(#[from] uavsafe_eval::EvalError),

@@ -23,12 +23,9 @@ pub fn read_model(path: &Path) -> Result<ModelProto, DeployError> {
         .map_err(|e| model_err(path, format!("not an ONNX protobuf: {e}")))
 }
 
-/// Encodes `model` into `path` atomically (a temporary file, then a rename).
+/// Encodes `model` into `path` atomically ([`uavsafe_fs::write_atomic`]).
 pub fn write_model(model: &ModelProto, path: &Path) -> Result<(), DeployError> {
-    Ok(uavsafe_experiment::write_atomic(
-        path,
-        &model.encode_to_vec(),
-    )?)
+    Ok(uavsafe_fs::write_atomic(path, &model.encode_to_vec())?)
 }
 
 /// Dimension of an ONNX shape: a number, or `None` for a symbolic one.

@@ -152,7 +152,7 @@ pub fn write_calibration_npy(
             }
         }
     }
-    Ok(uavsafe_experiment::write_atomic(path, &bytes)?)
+    Ok(uavsafe_fs::write_atomic(path, &bytes)?)
 }
 
 /// One quantisable use of a weight.

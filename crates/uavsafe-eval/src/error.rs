@@ -84,6 +84,9 @@ pub enum EvalError {
         /// Bytes expected (None when width x height x 3 overflows).
         expected: String,
     },
+    /// An atomic write failed (it names the path and what was being done).
+    #[error(transparent)]
+    Fs(#[from] uavsafe_fs::FsError),
     /// Reading or writing a file failed.
     #[error("{path}: {source}")]
     Io {

@@ -81,21 +81,26 @@ pub fn plot_panels(path: &Path, figure: &PanelFigure) -> Result<Labels, EvalErro
     let svg = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    let result = if svg {
-        let root = SVGBackend::new(path, size).into_drawing_area();
-        draw(&root, figure, font)
-            .and_then(|()| root.present())
-            .map_err(|e| e.to_string())
-    } else {
-        let root = BitMapBackend::new(path, size).into_drawing_area();
-        draw(&root, figure, font)
-            .and_then(|()| root.present())
-            .map_err(|e| e.to_string())
-    };
-    result.map(|()| labels).map_err(|message| EvalError::Draw {
-        path: path.to_owned(),
-        message,
-    })
+    // Drawn into a temporary of the same extension (the bitmap backend picks the format by it),
+    // published when complete.
+    uavsafe_fs::write_atomic_with(path, |tmp| {
+        let result = if svg {
+            let root = SVGBackend::new(tmp, size).into_drawing_area();
+            draw(&root, figure, font)
+                .and_then(|()| root.present())
+                .map_err(|e| e.to_string())
+        } else {
+            let root = BitMapBackend::new(tmp, size).into_drawing_area();
+            draw(&root, figure, font)
+                .and_then(|()| root.present())
+                .map_err(|e| e.to_string())
+        };
+        result.map_err(|message| EvalError::Draw {
+            path: path.to_owned(),
+            message,
+        })
+    })?;
+    Ok(labels)
 }
 
 /// Writes `figure` twice, as `<stem>.png` and `<stem>.svg`.

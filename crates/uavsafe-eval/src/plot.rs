@@ -104,21 +104,26 @@ pub fn plot_pr_curves(
     let svg = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    let result = if svg {
-        let root = SVGBackend::new(path, style.size).into_drawing_area();
-        draw_pr(&root, title, curves, text)
-            .and_then(|()| root.present())
-            .map_err(|e| e.to_string())
-    } else {
-        let root = BitMapBackend::new(path, style.size).into_drawing_area();
-        draw_pr(&root, title, curves, text)
-            .and_then(|()| root.present())
-            .map_err(|e| e.to_string())
-    };
-    result.map(|()| labels).map_err(|message| EvalError::Draw {
-        path: path.to_owned(),
-        message,
-    })
+    // Drawn into a temporary of the same extension (the bitmap backend picks the format by it),
+    // published when complete.
+    uavsafe_fs::write_atomic_with(path, |tmp| {
+        let result = if svg {
+            let root = SVGBackend::new(tmp, style.size).into_drawing_area();
+            draw_pr(&root, title, curves, text)
+                .and_then(|()| root.present())
+                .map_err(|e| e.to_string())
+        } else {
+            let root = BitMapBackend::new(tmp, style.size).into_drawing_area();
+            draw_pr(&root, title, curves, text)
+                .and_then(|()| root.present())
+                .map_err(|e| e.to_string())
+        };
+        result.map_err(|message| EvalError::Draw {
+            path: path.to_owned(),
+            message,
+        })
+    })?;
+    Ok(labels)
 }
 
 /// Writes the plot twice, as `<stem>.png` and `<stem>.svg`.
@@ -390,21 +395,26 @@ pub fn plot_pr_grid(
         per_row,
         entry_w,
     };
-    let result = if svg {
-        let root = SVGBackend::new(path, size).into_drawing_area();
-        draw_grid(&root, &layout)
-            .and_then(|()| root.present())
-            .map_err(|e| e.to_string())
-    } else {
-        let root = BitMapBackend::new(path, size).into_drawing_area();
-        draw_grid(&root, &layout)
-            .and_then(|()| root.present())
-            .map_err(|e| e.to_string())
-    };
-    result.map(|()| labels).map_err(|message| EvalError::Draw {
-        path: path.to_owned(),
-        message,
-    })
+    // Drawn into a temporary of the same extension (the bitmap backend picks the format by it),
+    // published when complete.
+    uavsafe_fs::write_atomic_with(path, |tmp| {
+        let result = if svg {
+            let root = SVGBackend::new(tmp, size).into_drawing_area();
+            draw_grid(&root, &layout)
+                .and_then(|()| root.present())
+                .map_err(|e| e.to_string())
+        } else {
+            let root = BitMapBackend::new(tmp, size).into_drawing_area();
+            draw_grid(&root, &layout)
+                .and_then(|()| root.present())
+                .map_err(|e| e.to_string())
+        };
+        result.map_err(|message| EvalError::Draw {
+            path: path.to_owned(),
+            message,
+        })
+    })?;
+    Ok(labels)
 }
 
 /// Writes the grid twice, as `<stem>.png` and `<stem>.svg`.
@@ -615,17 +625,19 @@ pub fn write_sample_frame(
             draw_outline(&mut img, b, thickness, image::Rgb(colour));
         }
     }
-    img.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| match e {
-            image::ImageError::IoError(source) => EvalError::Io {
-                path: path.to_owned(),
-                source,
-            },
-            other => EvalError::Draw {
-                path: path.to_owned(),
-                message: other.to_string(),
-            },
-        })
+    uavsafe_fs::write_atomic_with(path, |tmp| {
+        img.save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|e| match e {
+                image::ImageError::IoError(source) => EvalError::Io {
+                    path: path.to_owned(),
+                    source,
+                },
+                other => EvalError::Draw {
+                    path: path.to_owned(),
+                    message: other.to_string(),
+                },
+            })
+    })
 }
 
 /// Pixel column or row of a normalised coordinate, clamped to the image.

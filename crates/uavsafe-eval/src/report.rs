@@ -239,10 +239,7 @@ impl Results {
             path: path.to_owned(),
             source,
         })?;
-        fs::write(path, text + "\n").map_err(|source| EvalError::Io {
-            path: path.to_owned(),
-            source,
-        })
+        Ok(uavsafe_fs::write_atomic(path, (text + "\n").as_bytes())?)
     }
 
     /// Reads results.json.
@@ -427,10 +424,7 @@ fn write_plots(dir: &Path, r: &Results) -> Result<Vec<(String, String, Labels)>,
 /// Writes `dir/results.json`, the PR figures (PNG and SVG; see [`Results::figures`]) and
 /// `dir/report.md`; creates `dir` if needed. Returns the paths written.
 pub fn write_report(dir: &Path, r: &Results) -> Result<Vec<PathBuf>, EvalError> {
-    fs::create_dir_all(dir).map_err(|source| EvalError::Io {
-        path: dir.to_owned(),
-        source,
-    })?;
+    uavsafe_fs::create_dir_all(dir)?;
     let mut files = Vec::new();
     let json = dir.join(RESULTS_JSON);
     r.save_json(&json)?;
@@ -441,10 +435,7 @@ pub fn write_report(dir: &Path, r: &Results) -> Result<Vec<PathBuf>, EvalError> 
         files.push(dir.join(format!("{stem}.svg")));
     }
     let md = dir.join(REPORT_MD);
-    fs::write(&md, render_markdown(r, &plots)).map_err(|source| EvalError::Io {
-        path: md.clone(),
-        source,
-    })?;
+    uavsafe_fs::write_atomic(&md, render_markdown(r, &plots).as_bytes())?;
     files.push(md);
     Ok(files)
 }

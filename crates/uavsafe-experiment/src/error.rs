@@ -27,6 +27,9 @@ pub enum ExperimentError {
     /// Simulation failed.
     #[error("simulation: {0}")]
     Sim(#[from] uavsafe_sim::SimError),
+    /// An atomic write failed (it names the path).
+    #[error(transparent)]
+    Fs(#[from] uavsafe_fs::FsError),
     /// Data loading or preprocessing failed.
     #[error("data: {0}")]
     Data(#[from] uavsafe_data::DataError),

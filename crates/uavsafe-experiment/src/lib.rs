@@ -22,6 +22,6 @@ pub mod timing;
 pub use error::ExperimentError;
 pub use evaluate::{ModelEvaluation, evaluate_model, open_test_dataset, summarize};
 pub use plan::{ExperimentPlan, FoldPlan, ModelKind, PlanEstimate, SimPlan, TestCondition};
-pub use runner::{Context, Event, run, write_atomic};
+pub use runner::{Context, Event, run};
 pub use sensor_set::SensorSet;
 pub use source::DatasetSource;

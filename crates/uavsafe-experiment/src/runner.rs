@@ -4,8 +4,11 @@
 //! frame, low light, lens dirt) are evaluated on the test acquisitions simulated again under the
 //! condition, with all sensors on.
 //!
-//! Layout of `OUT/` (every file is written to a temporary name and renamed, so a killed run never
-//! leaves a half-written file that looks complete; running the same command again resumes):
+//! Layout of `OUT/` (every file and folder is written by [`uavsafe_fs`]'s rule, a unique temporary
+//! name, fsync, rename, fsync of the folder, so a killed run never leaves a half-written file that
+//! looks complete; running the same command again resumes, and what it finds is checked before it
+//! is kept: a `predictions.json` or `OUT/calibration.toml` that does not parse is made again, an
+//! `OUT/data/dataset.toml` that does not load is written again from the complete recordings):
 //!
 //! ```text
 //! OUT/plan.toml                                 the plan this folder was started with
@@ -27,6 +30,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
+use uavsafe_fs::write_atomic;
 use uavsafe_data::calibration::Calibration;
 use uavsafe_data::folds::Fold;
 use uavsafe_data::frame_dataset::{CacheConfig, CacheDtype, FrameDataset};
@@ -135,7 +139,7 @@ pub fn run(
 ) -> Result<Results, ExperimentError> {
     let started = Instant::now();
     let out = &ctx.out;
-    fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
+    uavsafe_fs::create_dir_all(out)?;
     check_plan(out, &ctx.plan)?;
     ctx.plan.validate()?;
     let previous_wall = read_wall(out);
@@ -188,7 +192,7 @@ pub fn run(
             for &seed in &ctx.plan.seeds {
                 let label = format!("{}/seed-{seed}/{}", model.key(), fold.name);
                 let run_dir = out.join("runs").join(&label);
-                if run_dir.join("predictions.json").exists() {
+                if predictions_complete(&run_dir.join("predictions.json"), &ctx.plan) {
                     if on_event(Event::Run {
                         label: label.clone(),
                         index,
@@ -437,7 +441,7 @@ fn ensure_conditions(
         )));
         jobs.par_iter()
             .map(|(_, spec, opts, dir)| {
-                fs::create_dir_all(&opts.out).map_err(|e| ExperimentError::io(&opts.out, e))?;
+                uavsafe_fs::create_dir_all(&opts.out)?;
                 uavsafe_sim::dataset::simulate_recording(spec, opts, dir, &|_| {})?;
                 Ok(())
             })
@@ -533,7 +537,13 @@ fn ensure_data(
     }
     let dir = ctx.out.join("data");
     if dir.join("dataset.toml").exists() {
-        return Ok(dir);
+        match DatasetManifest::load(&dir) {
+            Ok(_) => return Ok(dir),
+            // Ours to rebuild: the simulator keeps the complete recordings and lists them again.
+            Err(e) => {
+                let _ = on_event(Event::Stage(format!("{e}; writing it again")));
+            }
+        }
     }
     let _ = on_event(Event::Stage(format!(
         "simulating {} acquisitions × {} s into {}",
@@ -562,9 +572,19 @@ pub fn ensure_calibration(
     out: &Path,
     on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
 ) -> Result<Option<Calibration>, ExperimentError> {
-    for p in [data.join("calibration.toml"), out.join("calibration.toml")] {
-        if p.exists() {
-            return Ok(Some(Calibration::load(&p)?));
+    let given = data.join("calibration.toml");
+    if given.exists() {
+        return Ok(Some(Calibration::load(&given)?));
+    }
+    let ours = out.join("calibration.toml");
+    if ours.exists() {
+        match Calibration::load(&ours) {
+            Ok(c) => return Ok(Some(c)),
+            // Estimated by an earlier run of this folder: estimated again below.
+            Err(e) if data.join("calibration").exists() => {
+                let _ = on_event(Event::Stage(format!("{e}; estimating it again")));
+            }
+            Err(e) => return Err(e.into()),
         }
     }
     let rec = data.join("calibration");
@@ -579,7 +599,6 @@ pub fn ensure_calibration(
     for w in warnings {
         let _ = on_event(Event::Stage(format!("calibration: {w}")));
     }
-    fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
     cal.save(&out.join("calibration.toml"))?;
     Ok(Some(cal))
 }
@@ -1021,7 +1040,6 @@ fn sample_frames(
         picks.push(i);
     }
     let dir = ctx.out.join("samples");
-    fs::create_dir_all(&dir).map_err(|e| ExperimentError::io(&dir, e))?;
     let mut written = Vec::new();
     for i in picks {
         let (rec_name, frame_no) = &preds.frames[i];
@@ -1095,16 +1113,18 @@ fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), Experim
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
-    write_atomic(path, &text)
+    Ok(write_atomic(path, &text)?)
 }
 
-/// Writes `bytes` to `path.tmp`, then renames it over `path` (creating its folder), so a killed
-/// process never leaves a half-written `path`.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
-    if let Some(dir) = path.parent() {
-        fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
-    }
-    let tmp = path.with_extension("tmp");
-    fs::write(&tmp, bytes).map_err(|e| ExperimentError::io(&tmp, e))?;
-    fs::rename(&tmp, path).map_err(|e| ExperimentError::io(path, e))
+/// `true` when `path` holds a run's predictions that parse and cover the plan's sensor sets: only
+/// then is the run kept on resume (anything else, from a version without atomic writes or a bad
+/// disk, is predicted again and replaced).
+fn predictions_complete(path: &Path, plan: &ExperimentPlan) -> bool {
+    read_predictions(path).is_ok_and(|p| {
+        plan.sensor_sets.iter().all(|s| {
+            p.sensors
+                .get(s.key())
+                .is_some_and(|v| v.len() == p.truths.len())
+        }) && p.frames.len() == p.truths.len()
+    })
 }

@@ -2,7 +2,8 @@
 //! (`uavsafe_data::preview::render`: RGB with the true box in green, DVS +, DVS −, radar columns;
 //! zeroed modalities appear black), the predicted box in red on the RGB panel when the model says
 //! "present" (yellow when not), and a red bar over the panel of each flagged sensor (the radar
-//! panel's for the altimeter too). Written to `FILE.partial`, renamed when finished.
+//! panel's for the altimeter too). Written under a temporary name ([`uavsafe_fs::PendingFile`]),
+//! fsynced and renamed when finished.
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -20,7 +21,7 @@ use crate::health::Modality;
 pub struct GifAnnotator {
     enc: Option<GifEncoder<BufWriter<File>>>,
     path: PathBuf,
-    partial: PathBuf,
+    partial: uavsafe_fs::PendingFile,
     frame_ms: u32,
     written: usize,
     max_frames: usize,
@@ -42,13 +43,11 @@ fn rect(img: &mut RgbImage, b: [f32; 4], x_off: u32, w: u32, h: u32, colour: Rgb
 }
 
 impl GifAnnotator {
-    /// Starts `path` (via `path.partial`); at most `max_frames` frames, `frame_ms` each.
+    /// Starts `path` (under a temporary name); at most `max_frames` frames, `frame_ms` each.
     pub fn create(path: &Path, frame_ms: u32, max_frames: usize) -> Result<Self, LiveError> {
-        let mut partial = path.as_os_str().to_owned();
-        partial.push(".partial");
-        let partial = PathBuf::from(partial);
-        let file = File::create(&partial).map_err(|source| LiveError::Io {
-            path: partial.clone(),
+        let partial = uavsafe_fs::PendingFile::create(path)?;
+        let file = File::create(partial.path()).map_err(|source| LiveError::Io {
+            path: partial.path().to_path_buf(),
             source,
         })?;
         let mut enc = GifEncoder::new_with_speed(BufWriter::new(file), 10);
@@ -130,13 +129,10 @@ impl GifAnnotator {
         Ok(())
     }
 
-    /// Completes the file and renames it into place.
+    /// Completes the file (the encoder writes the trailer when dropped) and publishes it.
     pub fn finish(mut self) -> Result<PathBuf, LiveError> {
         drop(self.enc.take());
-        std::fs::rename(&self.partial, &self.path).map_err(|source| LiveError::Io {
-            path: self.path.clone(),
-            source,
-        })?;
-        Ok(self.path.clone())
+        self.partial.commit()?;
+        Ok(self.path)
     }
 }

@@ -29,6 +29,9 @@ pub enum LiveError {
         /// What was wrong.
         message: String,
     },
+    /// An atomic write failed (it names the path).
+    #[error(transparent)]
+    Fs(#[from] uavsafe_fs::FsError),
     /// Writing an output file.
     #[error("{}: {source}", path.display())]
     Io {

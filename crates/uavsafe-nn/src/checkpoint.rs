@@ -11,8 +11,11 @@
 //! OUT/model/{model.bpk,state.json}     the final model, written when training ends
 //! ```
 //!
-//! Every checkpoint is written into `NAME.tmp` and renamed, then `latest` is replaced by rename, so
-//! a run killed at any moment leaves the previous checkpoint intact.
+//! Every checkpoint folder is built under a temporary name, fsynced and renamed
+//! ([`uavsafe_fs::PendingDir`]), then `latest` is replaced atomically ([`uavsafe_fs::write_atomic`]),
+//! so a run killed at any moment leaves the previous checkpoint intact. What resume reads is
+//! checked: `latest` must name a folder that exists, `state.json` must parse with its format
+//! version, the weights must load; otherwise the error names the file.
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -116,18 +119,16 @@ pub fn read_state(path: &Path) -> Result<TrainState> {
     Ok(state)
 }
 
-/// Writes model (+ optimizer) + state into `dir` atomically (via `dir.tmp` and a rename).
+/// Writes model (+ optimizer) + state into `dir` atomically (a temporary folder, fsynced, put in
+/// the place of `dir` in one step).
 pub(crate) fn write_dir(
     dir: &Path,
     model: &Model,
     optim: Option<&ModuleOptimizer>,
     state: &TrainState,
 ) -> Result<()> {
-    let tmp = dir.with_extension("tmp");
-    if tmp.exists() {
-        fs::remove_dir_all(&tmp).map_err(|e| NnError::io(&tmp, e))?;
-    }
-    fs::create_dir_all(&tmp).map_err(|e| NnError::io(&tmp, e))?;
+    let pending = uavsafe_fs::PendingDir::create(dir)?;
+    let tmp = pending.path();
     let mpath = tmp.join(MODEL_FILE);
     model
         .clone()
@@ -138,10 +139,7 @@ pub(crate) fn write_dir(
         o.save(&opath).map_err(|e| store_err(&opath, e))?;
     }
     write_json(&tmp.join(STATE_FILE), state)?;
-    if dir.exists() {
-        fs::remove_dir_all(dir).map_err(|e| NnError::io(dir, e))?;
-    }
-    fs::rename(&tmp, dir).map_err(|e| NnError::io(dir, e))
+    Ok(pending.publish()?)
 }
 
 /// Name of the checkpoint after `epochs_done` epochs of `phase`.
@@ -161,15 +159,13 @@ pub(crate) fn save(
     state: &TrainState,
 ) -> Result<PathBuf> {
     let root = out.join("checkpoints");
-    fs::create_dir_all(&root).map_err(|e| NnError::io(&root, e))?;
+    uavsafe_fs::create_dir_all(&root)?;
     let previous = latest(out)?;
     let n = name(state.phase, state.epochs_done);
     let dir = root.join(&n);
     write_dir(&dir, model, Some(optim), state)?;
-    let tmp = root.join("latest.tmp");
-    fs::write(&tmp, &n).map_err(|e| NnError::io(&tmp, e))?;
-    fs::rename(&tmp, root.join(LATEST)).map_err(|e| NnError::io(root.join(LATEST), e))?;
-    if let Some(prev) = previous.filter(|p| *p != dir) {
+    uavsafe_fs::write_atomic(&root.join(LATEST), n.as_bytes())?;
+    if let Some(prev) = previous.filter(|p| *p != dir && p.exists()) {
         fs::remove_dir_all(&prev).map_err(|e| NnError::io(&prev, e))?;
     }
     Ok(dir)
@@ -184,13 +180,23 @@ pub fn latest(out: &Path) -> Result<Option<PathBuf>> {
     }
     let n = fs::read_to_string(&p).map_err(|e| NnError::io(&p, e))?;
     let n = n.trim();
-    if n.is_empty() || n.contains('/') || n.contains("..") {
+    if let Some(why) = uavsafe_fs::name::name_problem(n) {
         return Err(NnError::Store {
             path: p,
-            message: format!("bad checkpoint name {n:?}"),
+            message: format!("checkpoint name {n:?} {why}; expected a folder name in checkpoints/"),
         });
     }
-    Ok(Some(root.join(n)))
+    let dir = root.join(n);
+    if !dir.join(STATE_FILE).is_file() {
+        return Err(NnError::Store {
+            path: p,
+            message: format!(
+                "names checkpoint {n:?}, but {} has no {STATE_FILE}; expected a complete checkpoint folder",
+                dir.display()
+            ),
+        });
+    }
+    Ok(Some(dir))
 }
 
 /// Resolves `path` to a folder with `state.json` + `model.bpk`: the folder itself, a run folder's

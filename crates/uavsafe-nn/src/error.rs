@@ -24,6 +24,9 @@ pub enum NnError {
         /// The OS error.
         source: std::io::Error,
     },
+    /// An atomic write or folder publication failed (it names the path).
+    #[error(transparent)]
+    Fs(#[from] uavsafe_fs::FsError),
     /// A JSON file (checkpoint state) could not be parsed or written.
     #[error("{path}: {source}")]
     Json {

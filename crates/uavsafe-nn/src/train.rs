@@ -19,8 +19,6 @@
 //! With `backend.data_parallel` > 1 each batch is split across that many devices
 //! ([`crate::data_parallel`]); the data order, dropout draws and optimizer are the same.
 
-use std::fs::{self, OpenOptions};
-use std::io::Write;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
@@ -330,6 +328,8 @@ impl<S: SampleSource> Run<'_, S> {
         checkpoint::load_weights(&dir, self.config, &self.devices[0])
     }
 
+    /// Writes `losses.csv` whole (atomically) from the history: after every epoch, so that it
+    /// never holds half a row.
     fn write_losses_csv(&self) -> Result<()> {
         let p = self.out.join("losses.csv");
         let mut text =
@@ -337,17 +337,7 @@ impl<S: SampleSource> Run<'_, S> {
         for e in &self.history {
             text.push_str(&csv_row(e));
         }
-        fs::write(&p, text).map_err(|e| NnError::io(&p, e))
-    }
-
-    fn append_loss(&self, e: &EpochLoss) -> Result<()> {
-        let p = self.out.join("losses.csv");
-        let mut f = OpenOptions::new()
-            .append(true)
-            .open(&p)
-            .map_err(|err| NnError::io(&p, err))?;
-        f.write_all(csv_row(e).as_bytes())
-            .map_err(|err| NnError::io(&p, err))
+        Ok(uavsafe_fs::write_atomic(&p, text.as_bytes())?)
     }
 
     /// Runs from (`phase`, `start_epoch`) to the end, with `resumed` optimizer state for that phase.
@@ -444,7 +434,7 @@ impl<S: SampleSource> Run<'_, S> {
                 }
                 let state = self.state(phase, epoch + 1);
                 last_ckpt = Some(checkpoint::save(self.out, &model, &optim, &state)?);
-                self.append_loss(&e)?;
+                self.write_losses_csv()?;
                 if progress(&Progress::Epoch(e)).is_break() {
                     return Ok(TrainReport {
                         out_dir: self.out.to_path_buf(),
@@ -536,9 +526,8 @@ pub fn train<S: SampleSource>(
                 .into(),
         });
     }
-    fs::create_dir_all(out_dir).map_err(|e| NnError::io(out_dir, e))?;
-    let cpath = out_dir.join("config.toml");
-    fs::write(&cpath, config.to_toml()).map_err(|e| NnError::io(&cpath, e))?;
+    uavsafe_fs::create_dir_all(out_dir)?;
+    uavsafe_fs::write_atomic(&out_dir.join("config.toml"), config.to_toml().as_bytes())?;
     let devices = autodiff_devices(config)?;
     let model = config.model.init(config.seed, &devices[0])?;
     let run = Run {

@@ -10,7 +10,6 @@
 //! `t_us,x_m,y_m,u_px,v_px,z_m` (the fit needs the height: the radar measures the slant range to
 //! the reflector, not to its floor point).
 
-use std::io::Write;
 use std::path::Path;
 
 use uavsafe_data::{Difficulty, Mode, RecordingMeta};
@@ -241,23 +240,16 @@ pub fn simulate_calibration(
     );
     let mut sink = WriterSink::create(dir, &meta)?;
     let (stats, rows) = run_calibration(opts, hold_s, &mut sink)?;
-    sink.finish()?;
-    let path = dir.join(REFLECTOR_FILE);
-    let io = |source| SimError::Io {
-        path: path.clone(),
-        source,
-    };
-    let mut f = std::io::BufWriter::new(std::fs::File::create(&path).map_err(io)?);
-    writeln!(f, "t_us,x_m,y_m,u_px,v_px,z_m").map_err(io)?;
+    // Into the folder before it is published: a complete recording always has its ground truth.
+    let mut csv = String::from("t_us,x_m,y_m,u_px,v_px,z_m\n");
     for r in &rows {
-        writeln!(
-            f,
-            "{},{:.4},{:.4},{:.3},{:.3},{:.4}",
+        csv.push_str(&format!(
+            "{},{:.4},{:.4},{:.3},{:.3},{:.4}\n",
             r.t_us, r.x_m, r.y_m, r.u_px, r.v_px, r.z_m
-        )
-        .map_err(io)?;
+        ));
     }
-    f.flush().map_err(io)?;
+    sink.add_file(REFLECTOR_FILE, csv.as_bytes())?;
+    sink.finish()?;
     progress(SimProgress::Advanced {
         name: NAME.into(),
         t_s: meta.duration_s,

@@ -1,7 +1,7 @@
 //! `simulate_dataset`: the whole simulated KUL-UAVSAFE (the 30 acquisitions of Table II plus a
 //! calibration recording) written as recording folders v1 with `dataset.toml`, acquisitions in
-//! parallel, resumable (a recording folder that exists is complete — `RecordingWriter` renames
-//! `NAME.partial` only when done — and is skipped).
+//! parallel, resumable (a recording folder that exists is complete — `RecordingWriter` publishes
+//! it only when done — and is skipped).
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -118,7 +118,13 @@ impl WriterSink {
         Ok(WriterSink { name, w })
     }
 
-    /// Completes the folder (renames `NAME.partial` to `NAME`).
+    /// Adds a file outside format v1 to the folder (published with it by [`WriterSink::finish`]).
+    pub fn add_file(&mut self, file: &str, bytes: &[u8]) -> Result<(), SimError> {
+        let r = self.w.add_file(file, bytes);
+        r.map_err(self.err())
+    }
+
+    /// Completes the folder (publishes the temporary folder as `NAME`).
     pub fn finish(self) -> Result<(), SimError> {
         let name = self.name;
         self.w

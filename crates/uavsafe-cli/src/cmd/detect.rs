@@ -2,7 +2,6 @@
 //! sensor-health monitor; JSON lines per frame, an optional annotated GIF, and a JSON summary
 //! (engine, frames, fps, latency mean/std/p99, faults flagged) as the last line on stdout.
 
-use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
@@ -59,6 +58,30 @@ struct Line<'a> {
     true_present: Option<bool>,
     #[serde(skip_serializing_if = "Option::is_none")]
     true_box: Option<[f32; 4]>,
+}
+
+/// Where the per-frame JSON lines go.
+enum JsonOut<'a> {
+    /// `--json-out`, written under a temporary name until the run ends.
+    File(uavsafe_fs::AtomicFile),
+    /// Standard output.
+    Stdout(BufWriter<std::io::StdoutLock<'a>>),
+}
+
+impl Write for JsonOut<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self {
+            JsonOut::File(f) => f.write(buf),
+            JsonOut::Stdout(s) => s.write(buf),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self {
+            JsonOut::File(f) => f.flush(),
+            JsonOut::Stdout(s) => s.flush(),
+        }
+    }
 }
 
 fn find_calibration(args: &Args) -> anyhow::Result<Option<Calibration>> {
@@ -133,11 +156,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         dims.0,
         dims.1
     );
-    let mut out: Box<dyn Write> = match &args.json_out {
-        Some(p) => Box::new(BufWriter::new(
-            File::create(p).with_context(|| format!("creating {}", p.display()))?,
-        )),
-        None => Box::new(BufWriter::new(std::io::stdout().lock())),
+    let mut out = match &args.json_out {
+        // Published whole when the run ends: a killed run leaves no half file under the name.
+        Some(p) => JsonOut::File(uavsafe_fs::AtomicFile::create(p)?),
+        None => JsonOut::Stdout(BufWriter::new(std::io::stdout().lock())),
     };
     let mut gif = match &args.gif {
         Some(p) => Some(GifAnnotator::create(p, 33, args.gif_frames)?),
@@ -185,8 +207,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         },
     )?;
     pb.finish_and_clear();
-    out.flush()?;
-    drop(out);
+    match out {
+        JsonOut::File(f) => f.commit()?,
+        JsonOut::Stdout(mut s) => s.flush()?,
+    }
     if let Some(g) = gif {
         let n = g.frames();
         let p = g.finish()?;
