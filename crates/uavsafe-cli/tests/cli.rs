@@ -149,7 +149,7 @@ const KILL_POINTS: [KillPoint; 6] = [
         now: |log, out| {
             log.iter().any(|l| l.contains("again under"))
                 && std::fs::read_dir(out.join("conditions"))
-                    .map_or(false, |d| d.flatten().any(|c| complete_recordings(&c.path()) >= 1))
+                    .is_ok_and(|d| d.flatten().any(|c| complete_recordings(&c.path()) >= 1))
         },
     },
     KillPoint {
@@ -235,7 +235,11 @@ fn kill_and_resume(out: &Path) -> Vec<String> {
             point.stage,
             log.join("\n")
         );
-        logs.push(format!("killed during {}:\n{}", point.stage, log.join("\n")));
+        logs.push(format!(
+            "killed during {}:\n{}",
+            point.stage,
+            log.join("\n")
+        ));
     }
     let last = bin()
         .args(["experiment", "--preset", "tiny", "--out"])
@@ -266,7 +270,10 @@ fn comparable_report(out: &Path) -> String {
             timings = l == "## Time per stage";
         }
         if let Some(rest) = l.strip_prefix("Wall time ") {
-            lines.push(format!("Wall time (excluded){}", &rest[rest.find(';').unwrap_or(0)..]));
+            lines.push(format!(
+                "Wall time (excluded){}",
+                &rest[rest.find(';').unwrap_or(0)..]
+            ));
         } else if timings && l.starts_with("| ") && !l.starts_with("| Stage") {
             lines.push(l.split(" | ").next().unwrap().to_string());
         } else {

@@ -139,9 +139,7 @@ impl Calibration {
     pub fn load(path: &Path) -> Result<Self, DataError> {
         let text = std::fs::read_to_string(path).map_err(|e| DataError::io(path, e))?;
         if let Some(rest) = text.strip_prefix(CHECKSUM_LINE) {
-            let stated = rest
-                .get(..8)
-                .and_then(|h| u32::from_str_radix(h, 16).ok());
+            let stated = rest.get(..8).and_then(|h| u32::from_str_radix(h, 16).ok());
             let body = rest.split_once('\n').map(|(_, b)| b);
             let (Some(stated), Some(body)) = (stated, body) else {
                 return Err(DataError::parse(

@@ -224,7 +224,10 @@ mod tests {
         let path = d.path().join(DATASET_FILE);
         let full = std::fs::read_to_string(&path).unwrap();
         assert!(full.starts_with("recording_count = 3\n"), "{full}");
-        let boundaries: Vec<usize> = full.match_indices("[[recording]]").map(|(i, _)| i).collect();
+        let boundaries: Vec<usize> = full
+            .match_indices("[[recording]]")
+            .map(|(i, _)| i)
+            .collect();
         assert_eq!(boundaries.len(), 3);
         // The cut the issue describes: at a table boundary, before the last table.
         std::fs::write(&path, &full[..boundaries[2]]).unwrap();

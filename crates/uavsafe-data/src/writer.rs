@@ -62,7 +62,7 @@ impl RecordingWriter {
             std::fs::remove_dir_all(&legacy).map_err(|e| DataError::io(&legacy, e))?;
         }
         let pending = PendingDir::create(dir)?;
-        let partial = pending.path().to_path_buf();
+        let partial = pending.temporary_path().to_path_buf();
         let size = Some((meta.intrinsics.width as u16, meta.intrinsics.height as u16));
         let spec = |name: &str, kind| StreamSpec {
             name: name.to_string(),
@@ -198,9 +198,11 @@ impl RecordingWriter {
     /// `reflector.csv`), published with the folder.
     pub fn add_file(&mut self, name: &str, bytes: &[u8]) -> Result<(), DataError> {
         let path = self.partial.join(name);
-        if let Some(why) = uavsafe_fs::name::name_problem(name)
-            .or(matches!(name, META_FILE | AEDAT_FILE | RADAR_FILE | ALTIMETER_FILE | LABELS_FILE)
-                .then_some("is a file of format v1"))
+        if let Some(why) = uavsafe_fs::name::name_problem(name).or(matches!(
+            name,
+            META_FILE | AEDAT_FILE | RADAR_FILE | ALTIMETER_FILE | LABELS_FILE
+        )
+        .then_some("is a file of format v1"))
         {
             return Err(DataError::invalid(
                 path.display().to_string(),

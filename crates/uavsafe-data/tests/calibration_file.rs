@@ -120,7 +120,10 @@ fn a_cut_calibration_file_is_an_error_never_another_calibration() {
     }
     std::fs::write(&p, full.replace("cy = 130.0", "cy = 131.0")).unwrap();
     let e = Calibration::load(&p).unwrap_err().to_string();
-    assert!(e.contains("calibration.toml") && e.contains("CRC-32"), "{e}");
+    assert!(
+        e.contains("calibration.toml") && e.contains("CRC-32"),
+        "{e}"
+    );
     let (_, body) = full.split_once('\n').unwrap();
     std::fs::write(&p, body).unwrap();
     assert_eq!(Calibration::load(&p).unwrap(), c);

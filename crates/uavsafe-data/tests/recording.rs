@@ -161,7 +161,10 @@ fn an_unfinished_recording_never_appears_under_its_name() {
     );
     drop(w);
     assert!(!dir.exists());
-    assert!(names(d.path()).is_empty(), "a dropped writer leaves nothing");
+    assert!(
+        names(d.path()).is_empty(),
+        "a dropped writer leaves nothing"
+    );
     let e = Recording::open(&dir).unwrap_err().to_string();
     assert!(e.contains("recording.toml") && e.contains("missing"), "{e}");
     // A killed writer's folder (its process is gone) is removed by the next writer.
@@ -347,7 +350,11 @@ fn frame_dataset_reads_lazily_and_the_cache_gives_the_same_samples() {
             .unwrap()
         };
         assert_eq!(open().get(3).unwrap(), a, "corrupt entry served");
-        assert_eq!(std::fs::read(&file).unwrap()[at], bytes[at] ^ 0x5a, "entry rebuilt");
+        assert_eq!(
+            std::fs::read(&file).unwrap()[at],
+            bytes[at] ^ 0x5a,
+            "entry rebuilt"
+        );
         std::fs::write(&file, &bytes[..bytes.len() / 2]).unwrap();
         assert_eq!(open().get(3).unwrap(), a, "cut cache served");
         for (x, y) in a.tensor.iter().zip(&s.tensor) {

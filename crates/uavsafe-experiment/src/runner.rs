@@ -30,7 +30,6 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use uavsafe_fs::write_atomic;
 use uavsafe_data::calibration::Calibration;
 use uavsafe_data::folds::Fold;
 use uavsafe_data::frame_dataset::{CacheConfig, CacheDtype, FrameDataset};
@@ -38,6 +37,7 @@ use uavsafe_data::tensor::TensorSpec;
 use uavsafe_data::{DatasetManifest, Recording};
 use uavsafe_eval::report::SampleFrame;
 use uavsafe_eval::{FoldData, Results, RunResult};
+use uavsafe_fs::write_atomic;
 use uavsafe_nn::{
     BackendConfig, ModelConfig, Progress, SqueezeNetVersion, TrainConfig, TrainSample, checkpoint,
 };
@@ -504,7 +504,9 @@ fn check_plan(out: &Path, plan: &ExperimentPlan) -> Result<(), ExperimentError> 
             "{} holds a different experiment (its plan.toml differs); use another --out",
             out.display()
         ))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => write_atomic(&path, text.as_bytes()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            Ok(write_atomic(&path, text.as_bytes())?)
+        }
         Err(e) => Err(ExperimentError::io(&path, e)),
     }
 }
@@ -517,7 +519,10 @@ fn read_wall(out: &Path) -> f64 {
 }
 
 fn write_wall(out: &Path, wall_s: f64) -> Result<(), ExperimentError> {
-    write_atomic(&out.join("wall_s"), format!("{wall_s}\n").as_bytes())
+    Ok(write_atomic(
+        &out.join("wall_s"),
+        format!("{wall_s}\n").as_bytes(),
+    )?)
 }
 
 /// The dataset folder: `--data`, or `OUT/data` simulated (resumably) from the plan.

@@ -39,9 +39,9 @@ impl Target {
             path: path.to_path_buf(),
             msg,
         };
-        let name = path
-            .file_name()
-            .ok_or_else(|| bad("has no file name; expected a path that ends in a file or folder name"))?;
+        let name = path.file_name().ok_or_else(|| {
+            bad("has no file name; expected a path that ends in a file or folder name")
+        })?;
         let name = Path::new(
             name.to_str()
                 .ok_or_else(|| bad("file name is not UTF-8; expected a UTF-8 name"))?,
@@ -51,10 +51,7 @@ impl Target {
             .and_then(OsStr::to_str)
             .unwrap_or_default()
             .to_string();
-        let ext = name
-            .extension()
-            .and_then(OsStr::to_str)
-            .map(str::to_string);
+        let ext = name.extension().and_then(OsStr::to_str).map(str::to_string);
         let parent = match path.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
@@ -241,7 +238,7 @@ pub fn write_atomic_with<E: From<FsError>>(
     write: impl FnOnce(&Path) -> Result<(), E>,
 ) -> Result<(), E> {
     let pending = PendingFile::create(path)?;
-    write(pending.path())?;
+    write(pending.temporary_path())?;
     Ok(pending.commit()?)
 }
 
@@ -270,11 +267,11 @@ impl PendingFile {
     }
 
     /// The temporary path to write to (with the final extension last).
-    pub fn path(&self) -> &Path {
+    pub fn temporary_path(&self) -> &Path {
         &self.tmp
     }
 
-    /// fsyncs the file the writer made at [`PendingFile::path`] (closed by then), renames it to
+    /// fsyncs the file the writer made at [`PendingFile::temporary_path`] (closed by then), renames it to
     /// its final path and fsyncs the folder.
     pub fn commit(mut self) -> Result<(), FsError> {
         if !self.tmp.is_file() {
@@ -411,7 +408,7 @@ impl PendingDir {
     }
 
     /// The temporary folder to write into.
-    pub fn path(&self) -> &Path {
+    pub fn temporary_path(&self) -> &Path {
         &self.tmp
     }
 
@@ -552,7 +549,13 @@ mod tests {
         // Two files of one stem (the issue's `with_extension("tmp")` clash) get different names.
         let svg = Target::new(Path::new("out/pr.svg")).unwrap().temporary();
         assert_ne!(svg.with_extension(""), a.with_extension(""));
-        for not in ["pr.png", ".pr.png", ".pr.tmp-x-1.png", ".pr.tmp-12.png", "a.tmp"] {
+        for not in [
+            "pr.png",
+            ".pr.png",
+            ".pr.tmp-x-1.png",
+            ".pr.tmp-12.png",
+            "a.tmp",
+        ] {
             assert!(!is_temporary_name(OsStr::new(not)), "{not}");
         }
         assert_eq!(t.writer_of(".pr.tmp-12-3.svg"), None);
@@ -584,7 +587,10 @@ mod tests {
         let e = write_atomic_with::<FsError>(&d.path().join("none.gif"), |_| Ok(()))
             .unwrap_err()
             .to_string();
-        assert!(e.contains("none.gif") && e.contains("did not create"), "{e}");
+        assert!(
+            e.contains("none.gif") && e.contains("did not create"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -606,21 +612,21 @@ mod tests {
         let d = tempfile::tempdir().unwrap();
         let p = d.path().join("box-0003");
         let pending = PendingDir::create(&p).unwrap();
-        fs::write(pending.path().join("model.bpk"), b"weights 1").unwrap();
-        fs::create_dir(pending.path().join("inner")).unwrap();
-        fs::write(pending.path().join("inner/state.json"), b"{}").unwrap();
+        fs::write(pending.temporary_path().join("model.bpk"), b"weights 1").unwrap();
+        fs::create_dir(pending.temporary_path().join("inner")).unwrap();
+        fs::write(pending.temporary_path().join("inner/state.json"), b"{}").unwrap();
         assert!(!p.exists());
         pending.publish().unwrap();
         assert_eq!(fs::read(p.join("model.bpk")).unwrap(), b"weights 1");
         let pending = PendingDir::create(&p).unwrap();
-        fs::write(pending.path().join("model.bpk"), b"weights 2").unwrap();
+        fs::write(pending.temporary_path().join("model.bpk"), b"weights 2").unwrap();
         pending.publish().unwrap();
         assert_eq!(names(&p), ["model.bpk"]);
         assert_eq!(fs::read(p.join("model.bpk")).unwrap(), b"weights 2");
         assert_eq!(names(d.path()), ["box-0003"]);
         // Dropped unpublished: nothing left.
         let pending = PendingDir::create(&d.path().join("other")).unwrap();
-        fs::write(pending.path().join("x"), b"x").unwrap();
+        fs::write(pending.temporary_path().join("x"), b"x").unwrap();
         drop(pending);
         assert_eq!(names(d.path()), ["box-0003"]);
     }

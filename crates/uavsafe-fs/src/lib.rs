@@ -11,6 +11,7 @@ pub mod error;
 pub mod name;
 
 pub use atomic::{
-    AtomicFile, PendingDir, PendingFile, create_dir_all, is_temporary_name, write_atomic, write_atomic_with,
+    AtomicFile, PendingDir, PendingFile, create_dir_all, is_temporary_name, write_atomic,
+    write_atomic_with,
 };
 pub use error::FsError;

@@ -46,8 +46,8 @@ impl GifAnnotator {
     /// Starts `path` (under a temporary name); at most `max_frames` frames, `frame_ms` each.
     pub fn create(path: &Path, frame_ms: u32, max_frames: usize) -> Result<Self, LiveError> {
         let partial = uavsafe_fs::PendingFile::create(path)?;
-        let file = File::create(partial.path()).map_err(|source| LiveError::Io {
-            path: partial.path().to_path_buf(),
+        let file = File::create(partial.temporary_path()).map_err(|source| LiveError::Io {
+            path: partial.temporary_path().to_path_buf(),
             source,
         })?;
         let mut enc = GifEncoder::new_with_speed(BufWriter::new(file), 10);

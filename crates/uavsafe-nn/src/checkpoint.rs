@@ -128,7 +128,7 @@ pub(crate) fn write_dir(
     state: &TrainState,
 ) -> Result<()> {
     let pending = uavsafe_fs::PendingDir::create(dir)?;
-    let tmp = pending.path();
+    let tmp = pending.temporary_path();
     let mpath = tmp.join(MODEL_FILE);
     model
         .clone()
