@@ -379,10 +379,12 @@ fn a_missing_font_still_gives_a_plot() {
     );
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg") && !text.contains("<text") && text.contains("<polyline"));
-    // An unwritable path is an error naming it, not a panic.
-    let bad = dir.path().join("no/such/dir/p.png");
+    // An unwritable path is an error naming it, not a panic (a missing folder is created, as
+    // for every atomic write; a file in the way of the folder is not).
+    std::fs::write(dir.path().join("blocker"), b"a file").unwrap();
+    let bad = dir.path().join("blocker/sub/p.png");
     let e = plot_pr_curves(&bad, "t", &[], &PlotStyle::default()).unwrap_err();
-    assert!(e.to_string().contains("no/such/dir"), "{e}");
+    assert!(e.to_string().contains("blocker/sub"), "{e}");
 }
 
 #[test]
