@@ -259,3 +259,112 @@ fn missing_file_names_the_path() {
         .to_string();
     assert!(e.contains("/nonexistent/x.aedat4"), "{e}");
 }
+
+/// The header of a file with one 346x260 events stream (no data table), then one packet of
+/// stream 0 with `payload`; returns the bytes and the payload's offset.
+fn with_packet(c: Compression, payload: &[u8]) -> (Vec<u8>, usize) {
+    let specs = [StreamSpec::new(
+        "events",
+        StreamKind::Events,
+        Some((346, 260)),
+    )];
+    let w = AedatWriter::new(std::io::Cursor::new(Vec::new()), &specs, c).unwrap();
+    let mut bytes = w.finish_stream().unwrap().into_inner();
+    bytes.extend_from_slice(&0i32.to_le_bytes());
+    bytes.extend_from_slice(&(payload.len() as i32).to_le_bytes());
+    let at = bytes.len();
+    bytes.extend_from_slice(payload);
+    (bytes, at)
+}
+
+#[test]
+fn a_packet_that_claims_more_than_its_compression_allows_is_refused_before_allocating() {
+    use std::io::Write;
+    // A flatbuffer size prefix of 200 MiB (under the absolute 256 MiB cap) and 60 bytes after
+    // it: a few dozen compressed bytes, which LZ4 cannot expand 255-fold to 200 MiB. The reader
+    // used to allocate up to 512 MiB for such a packet before finding it short.
+    let mut flat = (200u32 << 20).to_le_bytes().to_vec();
+    flat.extend_from_slice(&[7u8; 60]);
+    let mut enc = lz4_flex::frame::FrameEncoder::new(Vec::new());
+    enc.write_all(&flat).unwrap();
+    let lz4 = enc.finish().unwrap();
+    let (bytes, at) = with_packet(Compression::Lz4, &lz4);
+    let e = first_err(&bytes);
+    let cap = 255 * lz4.len();
+    assert!(
+        e.contains("bad.aedat4")
+            && e.contains(&format!("at byte {at}"))
+            && e.contains(&format!("at most {cap} bytes"))
+            && e.contains("255-fold")
+            && e.contains(&format!("claims {}", (200u64 << 20) + 4)),
+        "{e}"
+    );
+
+    // Zstandard: at most 32768-fold.
+    let zst = zstd::encode_all(&flat[..], 3).unwrap();
+    let (bytes, at) = with_packet(Compression::Zstd, &zst);
+    let e = first_err(&bytes);
+    assert!(
+        e.contains(&format!("at byte {at}"))
+            && e.contains(&format!("at most {} bytes", 32_768 * zst.len()))
+            && e.contains("32768-fold"),
+        "{e}"
+    );
+
+    // Uncompressed: the prefix may not claim more than the packet holds.
+    let (bytes, at) = with_packet(Compression::None, &flat);
+    let e = first_err(&bytes);
+    assert!(
+        e.contains(&format!("at byte {at}"))
+            && e.contains(&format!("at most {} bytes", flat.len())),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_prefix_past_what_the_packet_decompresses_to_is_an_error() {
+    use std::io::Write;
+    // Claims 1000 bytes, holds 100: inside the ratio bound, but short.
+    let mut flat = 996u32.to_le_bytes().to_vec();
+    flat.extend_from_slice(&[0u8; 96]);
+    let mut enc = lz4_flex::frame::FrameEncoder::new(Vec::new());
+    enc.write_all(&flat).unwrap();
+    let (bytes, at) = with_packet(Compression::Lz4, &enc.finish().unwrap());
+    let e = first_err(&bytes);
+    assert!(
+        e.contains(&format!("at byte {at}")) && e.contains("1000 bytes") && e.contains("to 100"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_most_compressible_frames_still_read_under_the_ratio_bound() {
+    // 1024x1024 BGRA zeros (4 MiB): as compressible as a packet gets, near each format's ratio.
+    for c in [Compression::Lz4, Compression::Zstd] {
+        let specs = [StreamSpec::new(
+            "frames",
+            StreamKind::Frames,
+            Some((1024, 1024)),
+        )];
+        let mut w = AedatWriter::new(std::io::Cursor::new(Vec::new()), &specs, c).unwrap();
+        let frame = uavsafe_sensors::Frame {
+            t_us: 5,
+            exposure_begin_us: 0,
+            exposure_end_us: 5,
+            width: 1024,
+            height: 1024,
+            format: uavsafe_sensors::PixelFormat::Bgra,
+            pixels: vec![0; 1024 * 1024 * 4],
+        };
+        w.write_frame(0, &frame).unwrap();
+        let bytes = w.finish().unwrap().into_inner();
+        let items = read_all(&bytes).unwrap();
+        match &items[..] {
+            [Ok(Packet::Frame { frame: f, .. })] => assert_eq!(f, &frame),
+            other => panic!(
+                "{c:?}: {:?}",
+                other.iter().map(|p| p.as_ref().err()).collect::<Vec<_>>()
+            ),
+        }
+    }
+}

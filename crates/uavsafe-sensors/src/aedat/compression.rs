@@ -4,8 +4,9 @@ use std::io::{Read, Write};
 
 use super::AedatError;
 
-/// The largest decompressed packet accepted (guards against decompression bombs).
-pub(crate) const MAX_PACKET_BYTES: u64 = 1 << 28;
+/// The largest decompressed packet accepted, whatever its compressed size (a 4K BGRA frame is
+/// 33 MB; DV's event packets are a few hundred KB).
+pub const MAX_PACKET_BYTES: u64 = 1 << 28;
 
 /// How the packets of a file are compressed (the IOHeader's `compression`).
 #[derive(
@@ -57,7 +58,38 @@ impl Compression {
     }
 }
 
-/// Decompresses `input` into `out` (cleared first). `offset` is the payload's file offset, for errors.
+/// log2 of the smallest Zstandard window the reader always accepts (8 MiB).
+const ZSTD_MIN_WINDOW_LOG: u32 = 23;
+
+impl Compression {
+    /// The most bytes one compressed byte can decompress to in this format: 1 for NONE; 255 for
+    /// LZ4 (a match length grows by at most 255 per extension byte); 32768 for Zstandard (an RLE
+    /// block of 4 bytes gives at most one 128 KiB block).
+    pub fn max_ratio(self) -> u64 {
+        match self {
+            Compression::None => 1,
+            Compression::Lz4 | Compression::Lz4High => 255,
+            Compression::Zstd => 32_768,
+        }
+    }
+
+    /// The largest decompressed size accepted for `compressed` bytes:
+    /// `min(MAX_PACKET_BYTES, max_ratio × compressed)`.
+    pub fn max_decompressed(self, compressed: u64) -> u64 {
+        self.max_ratio()
+            .saturating_mul(compressed)
+            .min(MAX_PACKET_BYTES)
+    }
+}
+
+/// Decompresses `input`, a compressed size-prefixed flatbuffer, into `out`: exactly the 4-byte
+/// prefix plus the bytes it says follow (anything after is ignored, as DV does). `offset` is the
+/// payload's file offset, for errors.
+///
+/// Memory: `out` is sized once, to what the prefix says, and only after the prefix is checked
+/// against [`Compression::max_decompressed`] of the compressed size the file gives, so a forged
+/// prefix cannot make the reader allocate more than the format allows for that packet (and never
+/// more than [`MAX_PACKET_BYTES`]).
 pub(crate) fn decompress(
     c: Compression,
     input: &[u8],
@@ -72,31 +104,75 @@ pub(crate) fn decompress(
         compression: c.dv_name(),
         source,
     };
-    let limit = MAX_PACKET_BYTES + 1;
-    match c {
-        Compression::None => out.extend_from_slice(input),
+    let cap = c.max_decompressed(input.len() as u64);
+    let mut reader: Box<dyn Read + '_> = match c {
+        Compression::None => Box::new(input),
         Compression::Lz4 | Compression::Lz4High => {
-            lz4_flex::frame::FrameDecoder::new(input)
-                .take(limit)
-                .read_to_end(out)
-                .map_err(err)?;
+            Box::new(lz4_flex::frame::FrameDecoder::new(input))
         }
         Compression::Zstd => {
-            zstd::stream::read::Decoder::with_buffer(input)
-                .map_err(err)?
-                .take(limit)
-                .read_to_end(out)
-                .map_err(err)?;
+            let mut d = zstd::stream::read::Decoder::with_buffer(input).map_err(err)?;
+            // The decoder's window is the other allocation a frame header chooses: no larger
+            // than the packet may be, but at least 8 MiB (2^23, the window of every level up
+            // to 19 when the encoder is not told the size, as a streaming encoder is not).
+            let log = (64 - cap.saturating_sub(1).leading_zeros()).clamp(ZSTD_MIN_WINDOW_LOG, 27);
+            d.window_log_max(log).map_err(err)?;
+            Box::new(d)
         }
-    }
-    if out.len() as u64 > MAX_PACKET_BYTES {
+    };
+    let mut prefix = [0u8; 4];
+    let got = read_full(&mut reader, &mut prefix).map_err(err)?;
+    if got < 4 {
         return Err(AedatError::format(
             file,
             offset,
-            format!("a packet that decompresses to at most {MAX_PACKET_BYTES} bytes"),
+            format!("a size-prefixed flatbuffer, the packet decompresses to only {got} bytes"),
+        ));
+    }
+    let claimed = u32::from_le_bytes(prefix) as u64 + 4;
+    if claimed > cap {
+        return Err(AedatError::format(
+            file,
+            offset,
+            format!(
+                "a packet of at most {cap} bytes decompressed ({} compressed bytes; {} expands at \
+                 most {}-fold, and no packet may exceed {MAX_PACKET_BYTES}), its size prefix \
+                 claims {claimed}",
+                input.len(),
+                c.dv_name(),
+                c.max_ratio()
+            ),
+        ));
+    }
+    out.resize(claimed as usize, 0);
+    out[..4].copy_from_slice(&prefix);
+    let got = read_full(&mut reader, &mut out[4..]).map_err(err)?;
+    if got + 4 < out.len() {
+        return Err(AedatError::format(
+            file,
+            offset,
+            format!(
+                "{claimed} bytes decompressed, as the flatbuffer size prefix says; the packet \
+                 decompresses to {}",
+                got + 4
+            ),
         ));
     }
     Ok(())
+}
+
+/// Reads until `buf` is full or the input ends; returns the bytes read.
+fn read_full(r: &mut dyn Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match r.read(&mut buf[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(n)
 }
 
 /// Compresses `input` into `out` (cleared first).

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::types::{Event, Frame, Imu, Trigger};
 
-pub use compression::Compression;
+pub use compression::{Compression, MAX_PACKET_BYTES};
 pub use error::AedatError;
 pub use reader::{AedatReader, DataTableEntry, decode_event_packet, read_data_table};
 pub use writer::AedatWriter;

@@ -23,6 +23,7 @@ pub struct AedatReader<R> {
     inner: R,
     name: String,
     pos: u64,
+    packet_at: u64,
     compression: Compression,
     data_table_position: Option<u64>,
     streams: Vec<StreamInfo>,
@@ -142,6 +143,7 @@ impl<R: Read> AedatReader<R> {
             inner: reader,
             name,
             pos: data_start,
+            packet_at: data_start,
             compression,
             data_table_position,
             streams,
@@ -169,6 +171,12 @@ impl<R: Read> AedatReader<R> {
     /// The name used in error messages.
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// Byte offset of the 8-byte header of the packet returned last (the end of the file header
+    /// before the first): where an error about that packet's content points.
+    pub fn packet_offset(&self) -> u64 {
+        self.packet_at
     }
 
     fn fail(&mut self, offset: u64, expected: String) -> Option<Result<Packet, AedatError>> {
@@ -256,6 +264,7 @@ impl<R: Read> AedatReader<R> {
             );
         }
         self.pos = payload_at + size as u64;
+        self.packet_at = at;
         Some(self.decode(stream, payload_at))
     }
 
