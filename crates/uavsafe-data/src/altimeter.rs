@@ -40,7 +40,9 @@ impl Altimeter {
         if b.t_us == a.t_us {
             return Some(b.height_m as f64);
         }
-        let w = (t_us - a.t_us) as f64 / (b.t_us - a.t_us) as f64;
+        // i128: the samples may come from anywhere (the CSV reader bounds their span, callers of
+        // `new` need not), and `t_us` is the caller's.
+        let w = (t_us as i128 - a.t_us as i128) as f64 / (b.t_us as i128 - a.t_us as i128) as f64;
         Some(a.height_m as f64 + w * (b.height_m as f64 - a.height_m as f64))
     }
 
@@ -64,7 +66,7 @@ impl Altimeter {
     pub fn gaps(&self, max_gap_us: i64) -> Vec<(i64, i64)> {
         self.samples
             .windows(2)
-            .filter(|w| w[1].t_us - w[0].t_us > max_gap_us)
+            .filter(|w| w[1].t_us as i128 - w[0].t_us as i128 > max_gap_us as i128)
             .map(|w| (w[0].t_us, w[1].t_us))
             .collect()
     }

@@ -339,8 +339,9 @@ pub fn reflector_correspondences(
         let mut frame_t = None;
         for j in [i.wrapping_sub(1), i] {
             if let Some(d) = dets.get(j)
-                && (d.t_us - t).abs() <= period
-                && frame_t.is_none_or(|ft: i64| (d.t_us - t).abs() < (ft - t).abs())
+                // abs_diff: the two times come from different files (radar.csv, reflector.csv).
+                && d.t_us.abs_diff(t) <= period.unsigned_abs()
+                && frame_t.is_none_or(|ft: i64| d.t_us.abs_diff(t) < ft.abs_diff(t))
             {
                 frame_t = Some(d.t_us);
             }

@@ -66,6 +66,20 @@ pub struct ConvertReport {
     pub warnings: Vec<String>,
 }
 
+/// `t - origin`, or an error naming the AEDAT file and the packet at byte `at` when it wraps.
+fn rebase(t: i64, origin: i64, aedat: &Path, at: u64, what: &str) -> Result<i64, DataError> {
+    t.checked_sub(origin).ok_or_else(|| {
+        DataError::at(
+            aedat,
+            at,
+            format!(
+                "{what} at t = {t} µs, {origin} µs being the first packet's time: expected a \
+                 time within i64 µs of it"
+            ),
+        )
+    })
+}
+
 /// Builds the recording folder `out` from the three logs (see the module docs).
 pub fn convert(
     aedat: &Path,
@@ -75,7 +89,7 @@ pub fn convert(
     opts: &ConvertOptions,
 ) -> Result<ConvertReport, DataError> {
     let mut report = ConvertReport::default();
-    let reader = AedatReader::open(aedat)?;
+    let mut reader = AedatReader::open(aedat)?;
     let streams = reader.streams().to_vec();
     let size = streams
         .iter()
@@ -103,8 +117,13 @@ pub fn convert(
     let mut trigger: Option<i64> = None;
     let mut frame_times = Vec::new();
     let (mut t_min, mut t_max) = (i64::MAX, i64::MIN);
-    for p in reader {
+    // Not `for p in reader.by_ref()`: the loop asks the reader where each packet was.
+    #[allow(clippy::while_let_on_iterator)]
+    while let Some(p) = reader.next() {
         let p = p?;
+        // Timestamps are rebased on the first packet's: checked, a wrapped time would put a
+        // packet anywhere in the recording.
+        let at = reader.packet_offset();
         let first_t = match &p {
             Packet::Events { events, .. } => events.first().map(|e| e.t_us),
             Packet::Frame { frame, .. } => Some(frame.t_us),
@@ -114,10 +133,11 @@ pub fn convert(
         };
         let Some(first_t) = first_t else { continue };
         let o = *origin.get_or_insert(first_t);
+        let rebase = |t: i64, what: &str| rebase(t, o, aedat, at, what);
         match p {
             Packet::Events { stream, mut events } if Some(stream) == ev_id => {
                 for e in &mut events {
-                    e.t_us -= o;
+                    e.t_us = rebase(e.t_us, "an event")?;
                     t_min = t_min.min(e.t_us);
                     t_max = t_max.max(e.t_us);
                 }
@@ -125,9 +145,9 @@ pub fn convert(
                 w.write_events(&events)?;
             }
             Packet::Frame { stream, mut frame } if Some(stream) == fr_id => {
-                frame.t_us -= o;
-                frame.exposure_begin_us -= o;
-                frame.exposure_end_us -= o;
+                frame.t_us = rebase(frame.t_us, "a frame")?;
+                frame.exposure_begin_us = rebase(frame.exposure_begin_us, "a frame's exposure")?;
+                frame.exposure_end_us = rebase(frame.exposure_end_us, "a frame's exposure")?;
                 frame_times.push((frame.t_us, report.frames as u32));
                 report.frames += 1;
                 w.write_frame(&frame)?;
@@ -136,14 +156,18 @@ pub fn convert(
                 stream,
                 mut samples,
             } if Some(stream) == imu_id => {
-                samples.iter_mut().for_each(|s| s.t_us -= o);
+                for s in &mut samples {
+                    s.t_us = rebase(s.t_us, "an IMU sample")?;
+                }
                 w.write_imu(&samples)?;
             }
             Packet::Triggers {
                 stream,
                 mut triggers,
             } if Some(stream) == tr_id => {
-                triggers.iter_mut().for_each(|t| t.t_us -= o);
+                for t in &mut triggers {
+                    t.t_us = rebase(t.t_us, "a trigger")?;
+                }
                 if trigger.is_none() {
                     trigger = triggers
                         .iter()
@@ -167,7 +191,7 @@ pub fn convert(
         toml::Value::String(uart.display().to_string()),
     );
     if t_max >= t_min {
-        meta.duration_s = (t_max - t_min) as f64 * 1e-6;
+        meta.duration_s = (t_max as i128 - t_min as i128) as f64 * 1e-6;
     }
     report.trigger_us = trigger;
     let t_radar = trigger.unwrap_or_else(|| {
@@ -195,7 +219,18 @@ pub fn convert(
                     ));
                     continue;
                 };
-                let t = t_radar + (k as f64 * 1e6 / fps).round() as i64;
+                let t = t_radar
+                    .checked_add((k as f64 * 1e6 / fps).round() as i64)
+                    .ok_or_else(|| {
+                        DataError::at(
+                            uart,
+                            f.offset,
+                            format!(
+                                "radar frame {k} after the trigger at t = {t_radar} µs: a time \
+                                 that fits i64 µs at {fps} frames/s"
+                            ),
+                        )
+                    })?;
                 let dets: Vec<_> = f.points.iter().map(|p| p.to_detection(t, k)).collect();
                 report.radar_frames += 1;
                 report.detections += dets.len() as u64;
@@ -206,7 +241,8 @@ pub fn convert(
 
     // Altimeter.
     let shift = match opts.altimeter_clock {
-        AltimeterClock::Dv => -origin,
+        // origin = i64::MIN has no negation; then every altimeter time overflows below anyway.
+        AltimeterClock::Dv => origin.checked_neg().unwrap_or(i64::MAX),
         AltimeterClock::RadarStart => t_radar,
     };
     let mut rows = CsvRows::open(altimeter, ["t_us", "height_m"])?;
@@ -214,7 +250,17 @@ pub fn convert(
         let t: i64 = rows.field(line, 0)?;
         let h = rows.finite(line, 1)?;
         rows.check_time(line, t)?;
-        w.write_altitude(t + shift, h)?;
+        let shifted = t.checked_add(shift).ok_or_else(|| {
+            DataError::parse(
+                altimeter,
+                line,
+                format!(
+                    "t_us = {t} moved by {shift} µs onto the recording clock: expected a time \
+                     that fits i64 µs"
+                ),
+            )
+        })?;
+        w.write_altitude(shifted, h)?;
         report.altitude_samples += 1;
     }
 

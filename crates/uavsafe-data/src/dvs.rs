@@ -177,7 +177,11 @@ pub fn dvs_frames(
     downscale: usize,
 ) -> (Vec<f32>, Vec<f32>, AccumStats) {
     let mut acc = DvsAccumulator::new(width, height, downscale);
-    let stats = acc.accumulate(events, t_end_us - DVS_WINDOW_US, DVS_WINDOW_US);
+    let stats = acc.accumulate(
+        events,
+        t_end_us.saturating_sub(DVS_WINDOW_US),
+        DVS_WINDOW_US,
+    );
     let n = acc.width() * acc.height();
     let (mut pos, mut neg) = (vec![0.0; n], vec![0.0; n]);
     acc.finish(DVS_WINDOW_US, &mut pos, &mut neg);

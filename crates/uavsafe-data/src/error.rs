@@ -35,6 +35,17 @@ pub enum DataError {
         /// What was found and what was expected.
         msg: String,
     },
+    /// A binary file (`.aedat4`, a UART log) whose content at byte `offset` cannot be used, e.g. a
+    /// timestamp that does not fit the recording clock.
+    #[error("{path}: at byte {offset}: {msg}")]
+    At {
+        /// The file.
+        path: PathBuf,
+        /// Byte offset of the offending packet or frame.
+        offset: u64,
+        /// What was found and what was expected.
+        msg: String,
+    },
     /// An error of the AEDAT 4.0 reader or writer (it names file and byte offset).
     #[error(transparent)]
     Aedat(#[from] AedatError),
@@ -73,6 +84,15 @@ impl DataError {
         DataError::Parse {
             path: path.as_ref().to_path_buf(),
             line,
+            msg: msg.into(),
+        }
+    }
+
+    /// A [`DataError::At`] for byte `offset` of `path`.
+    pub fn at(path: impl AsRef<Path>, offset: u64, msg: impl Into<String>) -> Self {
+        DataError::At {
+            path: path.as_ref().to_path_buf(),
+            offset,
             msg: msg.into(),
         }
     }

@@ -288,7 +288,9 @@ impl FrameDataset {
             return Ok(sample);
         }
         let frame = e.index.frame(j as usize)?;
-        let events = e.index.events_in(frame.t_us - DVS_WINDOW_US, frame.t_us)?;
+        let events = e
+            .index
+            .events_in(frame.t_us.saturating_sub(DVS_WINDOW_US), frame.t_us)?;
         let dets = e.rec.radar_frame_at(frame.t_us);
         let h = e.rec.altimeter().height_at(frame.t_us);
         let mut b = e.builder.clone();

@@ -101,6 +101,18 @@ impl PacketIndex {
                         lo = lo.min(e.t_us);
                         hi = hi.max(e.t_us);
                     }
+                    // The span is subtracted later (the look-back of `event_packets`): a packet
+                    // whose span does not fit i64 would wrap there.
+                    if hi.checked_sub(lo).is_none() {
+                        return Err(DataError::at(
+                            path,
+                            start,
+                            format!(
+                                "an event packet whose timestamps span at most {} µs, found {lo} to {hi}",
+                                i64::MAX
+                            ),
+                        ));
+                    }
                     events.push(span(lo, hi));
                 }
                 Packet::Frame { stream, frame } if Some(*stream) == fr_id => {
@@ -121,7 +133,7 @@ impl PacketIndex {
         events.sort_by_key(|p| p.t_first);
         let max_event_span = events
             .iter()
-            .map(|p| p.t_last - p.t_first)
+            .map(|p| p.t_last - p.t_first) // checked when each packet was indexed
             .max()
             .unwrap_or(0);
         Ok(PacketIndex {

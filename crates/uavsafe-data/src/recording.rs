@@ -96,7 +96,7 @@ impl Recording {
             warnings.push(format!(
                 "{}: gap of {:.3} s from t_us = {a} to {b}; height interpolated linearly",
                 dir.join(ALTIMETER_FILE).display(),
-                (b - a) as f64 * 1e-6
+                (b as i128 - a as i128) as f64 * 1e-6
             ));
         }
         let labels = read_labels(&dir.join(LABELS_FILE))?;
@@ -184,7 +184,8 @@ impl Recording {
         }
         let (t, a, b) = self.radar_frames[i - 1];
         let max_age = (1.5e6 / self.meta.radar.frame_rate_hz) as i64;
-        if t_us - t > max_age {
+        // `t_us` (a frame time, from the .aedat4) and `t` (radar.csv) come from different files.
+        if t_us.saturating_sub(t) > max_age {
             return &[];
         }
         &self.radar[a..b]

@@ -47,6 +47,7 @@ pub struct CsvRows<const N: usize> {
     header: csv::StringRecord,
     record: csv::StringRecord,
     last_t: Option<i64>,
+    first_t: Option<i64>,
 }
 
 impl<const N: usize> CsvRows<N> {
@@ -90,6 +91,7 @@ impl<const N: usize> CsvRows<N> {
             header,
             record: csv::StringRecord::new(),
             last_t: None,
+            first_t: None,
         })
     }
 
@@ -190,8 +192,22 @@ impl<const N: usize> CsvRows<N> {
         }
     }
 
-    /// Checks that `t` does not go back in time from the previous row.
+    /// Checks that `t` does not go back in time from the previous row, and that the file's time
+    /// span (from its first row) fits in i64 µs, so that any two times of the file can be
+    /// subtracted without wrapping.
     pub fn check_time(&mut self, line: u64, t: i64) -> Result<(), DataError> {
+        let first = *self.first_t.get_or_insert(t);
+        if t.checked_sub(first).is_none() {
+            return Err(DataError::parse(
+                &self.path,
+                line,
+                format!(
+                    "t_us = {t} is too far from the first row's {first}: expected a time span of \
+                     at most {} µs",
+                    i64::MAX
+                ),
+            ));
+        }
         if let Some(prev) = self.last_t
             && t < prev
         {

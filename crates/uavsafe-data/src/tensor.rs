@@ -148,7 +148,7 @@ impl TensorBuilder {
         self.rgb(frame, rgb);
         let (pos, rest) = rest.split_at_mut(n);
         let (neg, radar) = rest.split_at_mut(n);
-        let t0 = frame.t_us - DVS_WINDOW_US;
+        let t0 = frame.t_us.saturating_sub(DVS_WINDOW_US);
         let dvs = self.dvs.accumulate(events, t0, DVS_WINDOW_US);
         self.dvs.finish(DVS_WINDOW_US, pos, neg);
         radar.fill(0.0);
