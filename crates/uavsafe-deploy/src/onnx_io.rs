@@ -19,8 +19,12 @@ fn model_err(path: &Path, message: impl Into<String>) -> DeployError {
 /// Decodes the ONNX file at `path`.
 pub fn read_model(path: &Path) -> Result<ModelProto, DeployError> {
     let bytes = fs::read(path).map_err(|e| DeployError::io(path, e))?;
-    ModelProto::decode(bytes.as_slice())
-        .map_err(|e| model_err(path, format!("not an ONNX protobuf: {e}")))
+    decode_model(&bytes, path)
+}
+
+/// Decodes the bytes of an ONNX file; `path` only names it in errors.
+pub fn decode_model(bytes: &[u8], path: &Path) -> Result<ModelProto, DeployError> {
+    ModelProto::decode(bytes).map_err(|e| model_err(path, format!("not an ONNX protobuf: {e}")))
 }
 
 /// Encodes `model` into `path` atomically (a temporary file, then a rename).
@@ -30,6 +34,9 @@ pub fn write_model(model: &ModelProto, path: &Path) -> Result<(), DeployError> {
         &model.encode_to_vec(),
     )?)
 }
+
+/// The largest input accepted, H × W pixels (4096 × 4096; the DAVIS346 has 346 × 260).
+pub const MAX_INPUT_PIXELS: usize = 1 << 24;
 
 /// Dimension of an ONNX shape: a number, or `None` for a symbolic one.
 fn dim_value(d: &tensor_shape_proto::Dimension) -> Option<usize> {
@@ -68,6 +75,16 @@ pub fn input_shape(
     };
     match dims.as_slice() {
         [n, Some(c), Some(h), Some(w)] if *c == uavsafe_nn::model::INPUT_CHANNELS => {
+            // The dims size every input buffer: a forged one must not become an allocation.
+            if h.checked_mul(*w).is_none_or(|px| px > MAX_INPUT_PIXELS) {
+                return Err(model_err(
+                    path,
+                    format!(
+                        "input {:?} of {h} x {w} pixels: expected at most {MAX_INPUT_PIXELS}",
+                        crate::engine::INPUT_NAME
+                    ),
+                ));
+            }
             Ok((*n, *h, *w))
         }
         _ => Err(model_err(

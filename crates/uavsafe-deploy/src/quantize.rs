@@ -65,6 +65,14 @@ fn qerr(msg: impl Into<String>) -> DeployError {
     DeployError::Quantize(msg.into())
 }
 
+/// An initialiser of the file at `path` that cannot be quantised (it names file and tensor).
+fn init_err(path: &Path, name: &str, msg: impl std::fmt::Display) -> DeployError {
+    DeployError::Model {
+        path: path.to_path_buf(),
+        message: format!("initializer `{name}`: {msg}"),
+    }
+}
+
 /// `n` frames spread evenly over the `recordings` of the dataset in `data` (all of them when
 /// `None`), as tensors of `6 × height × width` (the same tensors `uavsafe eval` builds).
 /// Calibrate on training recordings, not on the ones the int8 model is evaluated on.
@@ -171,6 +179,32 @@ pub fn quantize_model(
     cfg: &QuantizeConfig,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<(ModelProto, QuantizeReport), DeployError> {
+    rewrite(model, path, &mut |acts, hw| {
+        calibrate(model, path, acts, hw, calib, cfg, progress)
+    })
+}
+
+/// The int8 QDQ rewrite of `model` with every activation given the range `(lo, hi)` instead of
+/// calibrated ones: the same checks and rewrite as [`quantize_model`] without running the model
+/// (what the fuzz target `onnx_model` drives with any file's graph).
+pub fn quantize_with_ranges(
+    model: &ModelProto,
+    path: &Path,
+    (lo, hi): (f32, f32),
+) -> Result<(ModelProto, QuantizeReport), DeployError> {
+    rewrite(model, path, &mut |acts, _| Ok(vec![(lo, hi); acts.len()]))
+}
+
+/// Activation ranges of the tensors named, for an input of (height, width).
+type RangeSource<'a> =
+    dyn FnMut(&[String], (usize, usize)) -> Result<Vec<(f32, f32)>, DeployError> + 'a;
+
+/// [`quantize_model`] with the activation ranges from `ranges`.
+fn rewrite(
+    model: &ModelProto,
+    path: &Path,
+    ranges: &mut RangeSource<'_>,
+) -> Result<(ModelProto, QuantizeReport), DeployError> {
     let (_, h, w) = input_shape(model, path)?;
     let graph = model.graph.as_ref().ok_or_else(|| qerr("no graph"))?;
     let inits: HashMap<&str, &TensorProto> = graph
@@ -231,7 +265,14 @@ pub fn quantize_model(
         )));
     }
 
-    let ranges = calibrate(model, path, &acts, (h, w), calib, cfg, progress)?;
+    let ranges = ranges(&acts, (h, w))?;
+    if ranges.len() != acts.len() {
+        return Err(qerr(format!(
+            "{} activation ranges for {} activations",
+            ranges.len(),
+            acts.len()
+        )));
+    }
 
     let mut out = model.clone();
     let g = out.graph.as_mut().expect("checked above");
@@ -295,9 +336,9 @@ pub fn quantize_model(
         let t = *inits
             .get(wname.as_str())
             .expect("collected from initializers");
-        let values = f32_values(t).map_err(|m| qerr(format!("{wname}: {m}")))?;
-        let (q, scales) = quantize_weight(&values, &t.dims, wu.axis)
-            .map_err(|m| qerr(format!("{wname}: {m}")))?;
+        let values = f32_values(t).map_err(|m| init_err(path, &wname, m))?;
+        let (q, scales) =
+            quantize_weight(&values, &t.dims, wu.axis).map_err(|m| init_err(path, &wname, m))?;
         let dq = dequantized_constant(
             &fresh,
             &mut new_inits,
@@ -325,13 +366,13 @@ pub fn quantize_model(
         let t = *inits
             .get(bname.as_str())
             .expect("collected from initializers");
-        let b = f32_values(t).map_err(|m| qerr(format!("{bname}: {m}")))?;
+        let b = f32_values(t).map_err(|m| init_err(path, bname, m))?;
         if b.len() != ws.len() {
-            return Err(qerr(format!(
-                "{bname}: {} biases for {} output channels",
-                b.len(),
-                ws.len()
-            )));
+            return Err(init_err(
+                path,
+                bname,
+                format!("{} biases for {} output channels", b.len(), ws.len()),
+            ));
         }
         let scales: Vec<f32> = ws.iter().map(|s| s * sx).collect();
         let q: Vec<i32> = b
@@ -413,12 +454,29 @@ fn quantize_weight(
     dims: &[i64],
     axis: usize,
 ) -> Result<(Vec<i8>, Vec<f32>), String> {
-    let dims: Vec<usize> = dims.iter().map(|&d| d as usize).collect();
-    if axis >= dims.len() || dims.iter().product::<usize>() != values.len() {
-        return Err(format!(
-            "shape {dims:?} does not fit {} values / axis {axis}",
+    // Dims come from the file: a negative one, or a product past usize, is an error (a wrapped
+    // product could match the value count and size the per-channel buffers from a forged dim).
+    let fits = |why: &str| {
+        format!(
+            "shape {dims:?} does not fit {} values / axis {axis}: {why}",
             values.len()
-        ));
+        )
+    };
+    let dims: Vec<usize> = dims
+        .iter()
+        .map(|&d| usize::try_from(d))
+        .collect::<Result<_, _>>()
+        .map_err(|_| fits("expected non-negative dims"))?;
+    let count = dims
+        .iter()
+        .try_fold(1usize, |a, &d| a.checked_mul(d))
+        .ok_or_else(|| fits("the element count overflows"))?;
+    if axis >= dims.len() || count != values.len() {
+        return Err(fits("expected one value per element"));
+    }
+    if values.is_empty() {
+        // Else a forged channel dim beside a zero one would size the scales alone.
+        return Err(fits("expected a non-empty weight"));
     }
     let channels = dims[axis];
     let inner: usize = dims[axis + 1..].iter().product();
@@ -659,5 +717,81 @@ mod tests {
         let (_, s) = quantize_weight(&[1.0, -4.0, 2.0, 0.0, -3.0, 1.0], &[3, 2], 1).unwrap();
         assert_eq!(s, vec![3.0 / 127.0, 4.0 / 127.0]);
         assert!(quantize_weight(&v, &[4, 3], 0).is_err());
+    }
+
+    #[test]
+    fn a_forged_input_size_is_an_error_naming_the_file() {
+        let path = Path::new("big.onnx");
+        let mut m = conv_model(&[4, 6, 3, 3]);
+        let g = m.graph.as_mut().unwrap();
+        if let Some(tract_onnx::pb::type_proto::Value::TensorType(t)) =
+            g.input[0].r#type.as_mut().unwrap().value.as_mut()
+        {
+            let d = &mut t.shape.as_mut().unwrap().dim;
+            d[2].value =
+                Some(tract_onnx::pb::tensor_shape_proto::dimension::Value::DimValue(1 << 31));
+            d[3].value =
+                Some(tract_onnx::pb::tensor_shape_proto::dimension::Value::DimValue(1 << 31));
+        }
+        let e = input_shape(&m, path).unwrap_err().to_string();
+        assert!(e.contains("big.onnx") && e.contains("at most"), "{e}");
+    }
+
+    /// A file with the detector's input and one Conv whose weight dims are forged.
+    fn conv_model(weight_dims: &[i64]) -> ModelProto {
+        use tract_onnx::pb::{TensorShapeProto, TypeProto, tensor_shape_proto, type_proto};
+        let dim = |v| tensor_shape_proto::Dimension {
+            value: Some(tensor_shape_proto::dimension::Value::DimValue(v)),
+            ..Default::default()
+        };
+        let input = ValueInfoProto {
+            name: crate::engine::INPUT_NAME.into(),
+            r#type: Some(TypeProto {
+                value: Some(type_proto::Value::TensorType(type_proto::Tensor {
+                    elem_type: tensor_proto::DataType::Float as i32,
+                    shape: Some(TensorShapeProto {
+                        dim: vec![dim(1), dim(6), dim(4), dim(4)],
+                    }),
+                })),
+                ..Default::default()
+            }),
+            ..Default::default()
+        };
+        let mut w = f32_tensor("w", weight_dims, &[]);
+        w.raw_data.clear();
+        ModelProto {
+            graph: Some(GraphProto {
+                input: vec![input],
+                node: vec![node("Conv", "conv", &["input", "w"], "y", None)],
+                initializer: vec![w],
+                ..Default::default()
+            }),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn forged_weight_dims_are_an_error_naming_file_and_tensor() {
+        use prost::Message;
+        let dir = tempfile::tempdir().unwrap();
+        // 2^32 x 2^32 elements: the product wraps to 0 in usize, which matched the empty data and
+        // sized a per-channel buffer of 2^32 floats (16 GiB) from the forged dim.
+        // [2^40, 0, 3, 3]: zero elements, and a channel count that would size the scales.
+        for dims in [
+            vec![1 << 32, 1 << 32, 1, 1],
+            vec![-1, 6, 3, 3],
+            vec![1 << 40, 0, 3, 3],
+        ] {
+            let path = dir.path().join("forged.onnx");
+            std::fs::write(&path, conv_model(&dims).encode_to_vec()).unwrap();
+            let model = read_model(&path).unwrap();
+            let e = quantize_with_ranges(&model, &path, (-1.0, 1.0))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("forged.onnx") && e.contains("initializer `w`") && e.contains("shape"),
+                "{e}"
+            );
+        }
     }
 }
