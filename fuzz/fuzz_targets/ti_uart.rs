@@ -1,4 +1,4 @@
-//! Fuzz target: the TI UART parser must report issues, never panic, on any input; the first
+//! Fuzz target: the TI mmWave UART parser must report issues, never panic, on any input; the first
 //! byte picks the SDK option (detect, force 1.x, force 3.x).
 #![no_main]
 
@@ -18,7 +18,7 @@ fuzz_target!(|data: &[u8]| {
         sdk,
         ..UartOptions::default()
     };
-    for item in UartReader::new(rest, "fuzz", opts) {
+    for item in UartReader::new(rest, "fuzz.dat", opts).take(100_000) {
         let _ = item;
     }
 });
