@@ -368,3 +368,33 @@ fn the_most_compressible_frames_still_read_under_the_ratio_bound() {
         }
     }
 }
+
+#[test]
+fn a_data_table_shorter_than_a_flatbuffer_header_is_an_error_not_a_panic() {
+    // Found by the fuzz target aedat_data_table: a table of 4 to 11 bytes reached the flatbuffers
+    // identifier check, which asserts at least 12.
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("short-table.aedat4");
+    let specs = [StreamSpec::new("events", StreamKind::Events, Some((8, 8)))];
+    let w = AedatWriter::create(&p, &specs, Compression::None).unwrap();
+    w.finish().unwrap();
+    let dtp = AedatReader::open(&p)
+        .unwrap()
+        .data_table_position()
+        .unwrap() as usize;
+    for len in [4u32, 8] {
+        let mut bytes = std::fs::read(&p).unwrap();
+        bytes.truncate(dtp);
+        bytes.extend_from_slice(&(len - 4).to_le_bytes());
+        bytes.resize(dtp + len as usize, 0);
+        let q = d.path().join(format!("short-{len}.aedat4"));
+        std::fs::write(&q, &bytes).unwrap();
+        let e = aedat::read_data_table(&q).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("short-{len}.aedat4"))
+                && e.contains(&format!("byte {dtp}"))
+                && e.contains("FTAB"),
+            "{e}"
+        );
+    }
+}

@@ -539,7 +539,8 @@ pub fn read_data_table(path: impl AsRef<Path>) -> Result<Option<Vec<DataTableEnt
         .map_err(|e| AedatError::io(&name, dtp, e))?;
     let mut buf = Vec::new();
     decompress(compression, &raw, &mut buf, &name, dtp)?;
-    if buf.len() < 8 || !flatbuffers::buffer_has_identifier(&buf, "FTAB", true) {
+    // 12 bytes: size prefix, root offset, identifier (buffer_has_identifier asserts as much).
+    if buf.len() < 12 || !flatbuffers::buffer_has_identifier(&buf, "FTAB", true) {
         return Err(AedatError::format(
             &name,
             dtp,
