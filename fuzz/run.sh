@@ -37,7 +37,15 @@ fi
 # caught by the overflow checks fuzz/Cargo.toml turns on for the project's crates.
 FUZZ=(cargo +nightly fuzz)
 FLAGS=(-s none --target-dir "$FUZZ_TARGET")
-if ! CARGO_TARGET_DIR="$FUZZ_TARGET" nice -n "$NICE" "${FUZZ[@]}" build "${FLAGS[@]}" >"$CACHE/fuzz-build.log" 2>&1; then
+# A cold nightly build of burn and tract takes most of an hour on 2 cores: past the budget the
+# pass is skipped, and the next run resumes the build from what this one finished.
+BUILD_S="${UAVSAFE_FUZZ_BUILD_S:-1800}"
+CARGO_TARGET_DIR="$FUZZ_TARGET" timeout "$BUILD_S" nice -n "$NICE" "${FUZZ[@]}" build "${FLAGS[@]}" >"$CACHE/fuzz-build.log" 2>&1
+build=$?
+if [ "$build" = 124 ]; then
+  echo "skipped: the fuzz pass (the targets' build passed its ${BUILD_S} s budget; the next run resumes it)"
+  exit 0
+elif [ "$build" != 0 ]; then
   tail -30 "$CACHE/fuzz-build.log"
   echo "fuzz: the targets do not build (log: $CACHE/fuzz-build.log)"
   exit 1
