@@ -1,12 +1,14 @@
 //! One simulated acquisition: the drone flies, the person walks, and every sensor samples the same
 //! world on one clock. Images are rendered at a rate chosen from the current image motion (no edge
 //! moves more than about [`SimConfig::max_step_px`] pixels between two renders), feeding the DVS at
-//! every step and the APS exposure (trapezoidal integration over the sub-steps inside it); radar
-//! frames, altimeter readings and IMU samples are computed from the analytic poses at their own times.
+//! every step and the APS exposure (trapezoidal integration over the sub-steps inside it); where the
+//! person alone moves faster than the background needs, the renders in between cover only the
+//! person's tiles ([`SimConfig::person_tiles_only`]). Radar frames, altimeter readings and IMU
+//! samples are computed from the analytic poses at their own times.
 
 use std::time::Instant;
 
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use uavsafe_radar::{Detector, DetectorConfig, RadarParams, synthesize};
@@ -28,6 +30,7 @@ use crate::render::{Image, Renderer};
 use crate::scene::{self, Background};
 use crate::sink::RecordingSink;
 use crate::table::Difficulty;
+use crate::view::CameraView;
 use crate::world::World;
 
 /// Every sensor's parameters and the render-rate limits.
@@ -59,6 +62,11 @@ pub struct SimConfig {
     pub max_render_hz: f64,
     /// Simulate DVS events (off: the APS frames are rendered alone, e.g. for calibration).
     pub dvs_enabled: bool,
+    /// Between renders of the whole image (at the frame's instants and as often as the camera's
+    /// own motion needs), render only the tiles the person covers when the person alone moves
+    /// faster (off: every render is whole; the images differ by the background's motion over less
+    /// than one of its steps, at most `max_step_px`).
+    pub person_tiles_only: bool,
 }
 
 impl Default for SimConfig {
@@ -77,6 +85,7 @@ impl Default for SimConfig {
             min_render_hz: 120.0,
             max_render_hz: 1500.0,
             dvs_enabled: true,
+            person_tiles_only: true,
         }
     }
 }
@@ -125,7 +134,15 @@ mod stream {
     pub const IMU: u64 = 8;
     pub const LENS: u64 = 9;
     pub const FAULTS: u64 = 10;
+    pub const SUBJECT: u64 = 11;
+    pub const LIGHT: u64 = 12;
 }
+
+/// The hall's lighting level of an acquisition is drawn from this range (× the nominal level):
+/// a brighter or dimmer day, other lamps on; the `low-light` condition multiplies it further.
+pub const LIGHT_LEVEL_RANGE: (f32, f32) = (0.6, 1.4);
+/// Each ceiling lamp's power is × a factor drawn from this range (ageing, dirt, type).
+pub const LAMP_POWER_RANGE: (f32, f32) = (0.85, 1.15);
 
 /// The RNG of stream `s` of seed `seed`.
 pub fn rng_for(seed: u64, s: u64) -> ChaCha8Rng {
@@ -135,19 +152,29 @@ pub fn rng_for(seed: u64, s: u64) -> ChaCha8Rng {
 }
 
 impl Setup {
-    /// The world, flight and walk of `spec` for `duration_s` seconds.
+    /// The world, flight and walk of `spec` for `duration_s` seconds, a pure function of
+    /// `spec.seed`: the scene's layout, the hall's lighting level ([`LIGHT_LEVEL_RANGE`]) and lamp
+    /// powers ([`LAMP_POWER_RANGE`]), the flight ([`DroneTrajectory::random`]: altitude, speed,
+    /// drift), the subject's clothes, height, build and pace ([`Subject::varied`]) and the walk,
+    /// planned against the default camera so that it leaves the view and comes back
+    /// ([`Walker::random`]).
     pub fn for_spec(spec: &AcquisitionSpec, duration_s: f64) -> Self {
-        let world = scene::build(spec.background, spec.seed ^ stream::SCENE);
+        let mut world = scene::build(spec.background, spec.seed ^ stream::SCENE);
+        let mut light = rng_for(spec.seed, stream::LIGHT);
+        world.light_level = light.random_range(LIGHT_LEVEL_RANGE.0..LIGHT_LEVEL_RANGE.1);
+        for l in &mut world.lights {
+            l.power *= light.random_range(LAMP_POWER_RANGE.0..LAMP_POWER_RANGE.1);
+        }
         let drone = DroneTrajectory::random(spec.mode, &mut rng_for(spec.seed, stream::DRONE));
-        let anchor = |t: f64| {
-            let p = drone.pose(t);
-            (p.pos[0], p.pos[1], p.yaw())
-        };
+        let subject = Subject::varied(spec.subject, &mut rng_for(spec.seed, stream::SUBJECT));
+        // The plan assumes the default camera (the table's recordings use it; a smaller test image
+        // with the same field of view sees the same).
+        let view = CameraView::new(&drone, &world, Intrinsics::default(), Mount::default());
         let walker = Walker::random(
-            Subject::get(spec.subject),
+            subject,
             &world,
-            &anchor,
-            duration_s + 1.0,
+            &view,
+            duration_s,
             &mut rng_for(spec.seed, stream::WALK),
         );
         Setup {
@@ -164,8 +191,10 @@ impl Setup {
 pub struct AcquisitionStats {
     /// Simulated duration, seconds.
     pub duration_s: f64,
-    /// Images rendered.
+    /// Images rendered (whole or in part).
     pub renders: usize,
+    /// Of these, renders of the person's tiles alone (the person moving faster than the rest).
+    pub partial_renders: usize,
     /// DVS events (ON).
     pub events_on: usize,
     /// DVS events (all).
@@ -299,24 +328,42 @@ pub fn run(
     let mut events: Vec<Event> = Vec::new();
     let mut imu_buf = Vec::new();
 
-    let render_at =
-        |t_us: i64, img: &mut Image, world: &mut World, stats: &mut AcquisitionStats| {
-            let t_s = t_us as f64 * 1e-6;
-            let t0 = Instant::now();
-            world.light_level = base_light * light_factor(conditions, t_s);
-            let pose = setup.drone.pose(t_s);
-            let body = setup.walker.as_ref().map(|wk| wk.body(t_s));
-            renderer.render(world, &pose, body.as_ref().map_or(&[][..], |b| &b[..]), img);
-            if !lens.is_empty() {
-                lens.apply(img, t_s);
+    // `tiles`: `None` renders the whole image; `Some` only the flagged tiles, after flagging the
+    // person's (the rest keeps the previous image).
+    let render_at = |t_us: i64,
+                     img: &mut Image,
+                     world: &mut World,
+                     stats: &mut AcquisitionStats,
+                     tiles: Option<&mut Vec<bool>>| {
+        let t_s = t_us as f64 * 1e-6;
+        let t0 = Instant::now();
+        world.light_level = base_light * light_factor(conditions, t_s);
+        let pose = setup.drone.pose(t_s);
+        let body = setup.walker.as_ref().map(|wk| wk.body(t_s));
+        let person = body.as_ref().map_or(&[][..], |b| &b[..]);
+        match tiles {
+            None => renderer.render(world, &pose, person, img),
+            Some(flags) => {
+                renderer.mark_person_tiles(&pose, person, flags);
+                renderer.render_tiles(world, &pose, person, img, flags);
             }
-            stats.render_s += t0.elapsed().as_secs_f64();
-            stats.renders += 1;
-            (pose, body)
-        };
+        }
+        if !lens.is_empty() {
+            lens.apply(img, t_s);
+        }
+        stats.render_s += t0.elapsed().as_secs_f64();
+        stats.renders += 1;
+        (pose, body)
+    };
 
     let mut t = 0i64;
-    let (mut pose, mut body) = render_at(0, &mut cur, &mut world, &mut stats);
+    let (mut pose, mut body) = render_at(0, &mut cur, &mut world, &mut stats, None);
+    // The last render of the whole image: its time, background depth and light, and the tiles
+    // rendered since (the person's then and after).
+    let (mut full_us, mut full_depth) = (0i64, cur.min_depth_m);
+    let mut full_light = light_factor(conditions, 0.0);
+    let mut fresh = vec![false; renderer.tile_count()];
+    renderer.mark_person_tiles(&pose, body.as_ref().map_or(&[][..], |b| &b[..]), &mut fresh);
     if cfg.dvs_enabled {
         cur.luminance_into(&mut lum);
         dvs.step(0, &lum, &mut events);
@@ -330,22 +377,49 @@ pub fn run(
         // Advance through the required instants of this frame: begin, mid, end, then the gap.
         for target in [begin, mid, end, next_begin.min(end_us.max(end))] {
             while t < target {
-                let dt = if cfg.dvs_enabled {
-                    let speed = image_speed(
-                        &renderer,
-                        setup,
-                        &pose,
-                        body.as_ref().map(|b| &b[..]),
-                        cur.min_depth_m,
-                    );
+                let step_us = |speed: f64| {
                     let step = cfg.max_step_px / speed.max(1e-9);
                     (step * 1e6).clamp(1e6 / cfg.max_render_hz, 1e6 / cfg.min_render_hz) as i64
+                };
+                // The step the fastest image motion allows, and the one the camera's own motion
+                // (the background's) allows.
+                let (dt, dt_camera) = if cfg.dvs_enabled {
+                    let b = body.as_ref().map(|b| &b[..]);
+                    (
+                        step_us(image_speed(&renderer, setup, &pose, b, full_depth)),
+                        step_us(image_speed(&renderer, setup, &pose, None, full_depth)),
+                    )
                 } else {
-                    target - t
+                    (target - t, target - t)
                 };
                 let t_next = (t + dt.max(1)).min(target);
                 std::mem::swap(&mut prev, &mut cur);
-                (pose, body) = render_at(t_next, &mut cur, &mut world, &mut stats);
+                // The whole image at the frame's instants and as often as the background moves
+                // a pixel; in between (the person moving faster) only the person's tiles, on the
+                // latest image. Lens effects and light changes need the whole image.
+                let light = light_factor(conditions, t_next as f64 * 1e-6);
+                let whole = !cfg.person_tiles_only
+                    || t_next == target
+                    || t_next - full_us >= dt_camera
+                    || !lens.is_empty()
+                    || light != full_light;
+                if whole {
+                    (pose, body) = render_at(t_next, &mut cur, &mut world, &mut stats, None);
+                    (full_us, full_depth, full_light) = (t_next, cur.min_depth_m, light);
+                    fresh.fill(false);
+                    renderer.mark_person_tiles(
+                        &pose,
+                        body.as_ref().map_or(&[][..], |b| &b[..]),
+                        &mut fresh,
+                    );
+                } else {
+                    cur.rgb.copy_from_slice(&prev.rgb);
+                    cur.mask.copy_from_slice(&prev.mask);
+                    (pose, body) =
+                        render_at(t_next, &mut cur, &mut world, &mut stats, Some(&mut fresh));
+                    cur.min_depth_m = full_depth;
+                    stats.partial_renders += 1;
+                }
                 if cfg.dvs_enabled {
                     let t0 = Instant::now();
                     cur.luminance_into(&mut lum);
@@ -451,4 +525,169 @@ pub fn run(
         stats.events_on += events.iter().filter(|e| e.on).count();
     }
     Ok(stats)
+}
+
+/// The label of every RGB frame of `duration_s` seconds of `setup`, exactly as [`run`] writes them
+/// (the visible person at mid-exposure, 50 visible pixels or more = present), without simulating any
+/// sensor: the labels come from the geometry alone ([`Renderer::person_mask`]), at a small fraction
+/// of the cost of a simulation.
+pub fn frame_labels(
+    setup: &Setup,
+    cfg: &SimConfig,
+    duration_s: f64,
+) -> Result<Vec<FrameLabel>, SimError> {
+    if !(duration_s > 0.0 && duration_s.is_finite()) {
+        return Err(SimError::option(
+            "duration_s",
+            duration_s,
+            "a positive number of seconds",
+        ));
+    }
+    if cfg.aps.fps.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return Err(SimError::option("aps.fps", cfg.aps.fps, "a positive rate"));
+    }
+    let renderer = Renderer::new(cfg.intrinsics, cfg.mount);
+    let (w, h) = renderer.size();
+    // The frame timing of `run`.
+    let end_us = (duration_s * 1e6).round() as i64;
+    let frame_us = 1e6 / cfg.aps.fps;
+    let n_frames = ((end_us as f64) / frame_us).ceil() as u32;
+    let mut mask = Vec::new();
+    Ok((0..n_frames)
+        .map(|k| {
+            let begin = (k as f64 * frame_us).round() as i64;
+            let t_s = (begin + cfg.aps.exposure_us / 2) as f64 * 1e-6;
+            let body = setup.walker.as_ref().map(|wk| wk.body(t_s));
+            let pose = setup.drone.pose(t_s);
+            renderer.person_mask(
+                &setup.world,
+                &pose,
+                body.as_ref().map_or(&[][..], |b| &b[..]),
+                &mut mask,
+            );
+            let vb = visible_box(&mask, w, h, MIN_VISIBLE_PIXELS);
+            FrameLabel {
+                t_us: begin,
+                frame: k,
+                present: vb.present,
+                bbox: vb.bbox,
+            }
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sink::MemorySink;
+
+    #[test]
+    fn frame_labels_are_the_labels_a_simulation_writes() {
+        // A quarter-resolution camera (same field of view) keeps the simulation short.
+        let cfg = SimConfig {
+            intrinsics: Intrinsics {
+                width: 173,
+                height: 130,
+                fx: 125.0,
+                fy: 125.0,
+                cx: 86.5,
+                cy: 65.0,
+            },
+            max_render_hz: 400.0,
+            ..SimConfig::default()
+        };
+        // An acquisition whose first 1.5 s hold both classes (by the geometry labels).
+        let (spec, setup, labels) = crate::table::acquisitions(3)
+            .into_iter()
+            .filter(|a| a.mode == FlightMode::Hover)
+            .find_map(|a| {
+                let setup = Setup::for_spec(&a, 4.0);
+                let l = frame_labels(&setup, &cfg, 1.5).unwrap();
+                let n = l.iter().filter(|l| l.present).count();
+                (n > 0 && n < l.len()).then_some((a, setup, l))
+            })
+            .expect("a hover acquisition entering or leaving the view early");
+        let mut sink = MemorySink::default();
+        run(
+            &spec.name,
+            &setup,
+            &cfg,
+            &[],
+            1.5,
+            spec.seed,
+            &mut sink,
+            &mut |_| {},
+        )
+        .unwrap();
+        assert_eq!(sink.labels, labels);
+        assert!(frame_labels(&setup, &cfg, 0.0).is_err());
+    }
+
+    #[test]
+    fn rendering_the_persons_tiles_alone_keeps_the_recording() {
+        // A person crossing 2.5 m in front of a hovering (drifting, swaying) drone: the legs move
+        // some 400 px/s across the image, the background some ten. With the person's tiles rendered alone in
+        // between, the frames, labels and events stay those of whole renders, up to the
+        // background's motion over less than one of its own steps.
+        let world = scene::build(Background::Wall, 4);
+        let setup = Setup {
+            world,
+            drone: DroneTrajectory::random(FlightMode::Hover, &mut rng_for(5, 0)),
+            walker: Some(Walker::straight(Subject::get(2), -1.2, 2.5, 1.3, 0.0, 2.0)),
+            extra_targets: Vec::new(),
+        };
+        let sim = |person_tiles_only| {
+            let cfg = SimConfig {
+                person_tiles_only,
+                ..SimConfig::default()
+            };
+            let mut sink = MemorySink::new();
+            let st = run("x", &setup, &cfg, &[], 0.4, 7, &mut sink, &mut |_| {}).unwrap();
+            (st, sink)
+        };
+        let (sa, a) = sim(true);
+        let (sb, b) = sim(false);
+        // The same schedule of renders, a third or more of them partial.
+        assert_eq!(sa.renders, sb.renders);
+        assert!(
+            sb.partial_renders == 0 && sa.partial_renders * 3 >= sa.renders,
+            "{sa:?}"
+        );
+        assert_eq!(a.labels, b.labels);
+        assert!(a.labels.iter().all(|l| l.present));
+        // Frames: the static background looks the same, within noise.
+        for (x, y) in a.frames.iter().zip(&b.frames) {
+            let d: f64 = x
+                .pixels
+                .iter()
+                .zip(&y.pixels)
+                .map(|(&p, &q)| (p as f64 - q as f64).abs())
+                .sum::<f64>()
+                / x.pixels.len() as f64;
+            assert!(d < 0.5, "mean |ΔDN| {d}");
+        }
+        // Events on the person (inside its box of the frame) the same within 2 %; over the
+        // whole image within 10 %: the background is sampled as often as its own motion needs,
+        // as it is when nobody is in view, instead of as often as the person's legs.
+        let on_person = |ev: &[Event], labels: &[FrameLabel]| {
+            ev.iter()
+                .filter(|e| {
+                    let k = ((e.t_us as f64 / 1e6 * 30.0) as usize).min(labels.len() - 1);
+                    let b = labels[k].bbox;
+                    let (u, v) = (e.x as f32 / 346.0, e.y as f32 / 260.0);
+                    u >= b[0] && u <= b[2] && v >= b[1] && v <= b[3]
+                })
+                .count() as f64
+        };
+        let (pa, pb) = (
+            on_person(&a.events, &a.labels),
+            on_person(&b.events, &b.labels),
+        );
+        assert!(
+            pb > 1000.0 && (pa - pb).abs() <= 0.02 * pb,
+            "{pa} vs {pb} on the person"
+        );
+        let (ea, eb) = (sa.events as f64, sb.events as f64);
+        assert!((ea - eb).abs() <= 0.1 * eb, "{ea} vs {eb} events");
+    }
 }

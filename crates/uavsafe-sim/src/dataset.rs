@@ -222,7 +222,10 @@ pub fn simulate_recording(
     progress: &(dyn Fn(SimProgress) + Sync),
 ) -> Result<AcquisitionStats, SimError> {
     let setup = Setup::for_spec(spec, opts.duration_s);
-    let mut sink = WriterSink::create(dir, &meta_for(spec, opts))?;
+    let mut meta = meta_for(spec, opts);
+    meta.extra
+        .insert("drawn".into(), toml::Value::Table(drawn(&setup)));
+    let mut sink = WriterSink::create(dir, &meta)?;
     let stats = acquisition::run(
         &spec.name,
         &setup,
@@ -241,6 +244,34 @@ pub fn simulate_recording(
     )?;
     sink.finish()?;
     Ok(stats)
+}
+
+/// What the acquisition's seed drew (DESIGN.md "What the simulator varies"), for `recording.toml`.
+pub fn drawn(setup: &Setup) -> toml::Table {
+    let mut t = toml::Table::new();
+    let mut put = |k: &str, v: f64| {
+        // Rounded: the figures are for reading, the seed reproduces them exactly.
+        t.insert(k.into(), toml::Value::Float((v * 1e3).round() / 1e3));
+    };
+    put("light_level", setup.world.light_level as f64);
+    put("drone_altitude_m", setup.drone.base_altitude_m());
+    put("drone_speed_mps", setup.drone.speed_mps());
+    if let Some(w) = &setup.walker {
+        let s = &w.subject;
+        put("subject_height_m", s.height_m);
+        put("subject_build", s.build);
+        put("subject_pace_mps", s.speed_mps);
+        let rgb = |c: [f32; 3]| {
+            toml::Value::Array(
+                c.iter()
+                    .map(|&v| toml::Value::Float((v as f64 * 1e3).round() / 1e3))
+                    .collect(),
+            )
+        };
+        t.insert("shirt_rgb".into(), rgb(s.shirt));
+        t.insert("trousers_rgb".into(), rgb(s.trousers));
+    }
+    t
 }
 
 fn is_complete(dir: &Path) -> bool {

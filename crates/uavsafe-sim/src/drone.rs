@@ -178,6 +178,16 @@ impl DroneTrajectory {
         }
     }
 
+    /// Height of the start point above the floor (the altitude the slow variation is around), m.
+    pub fn base_altitude_m(&self) -> f64 {
+        self.start[2]
+    }
+
+    /// Forward speed, m/s (0 when hovering).
+    pub fn speed_mps(&self) -> f64 {
+        self.speed
+    }
+
     fn rotation(&self, t: f64) -> Mat3 {
         let pitch = sum(&self.attitude[0], t, 0);
         let roll = sum(&self.attitude[1], t, 0);

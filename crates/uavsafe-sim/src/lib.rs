@@ -3,7 +3,8 @@
 //! TF-Mini altimeter, IMU), written as recording folders (DESIGN.md §5).
 //!
 //! Entry point: [`simulate_dataset`] with [`SimOptions`]. The pieces, in data-flow order:
-//! [`scene`]/[`world`]/[`texture`] (static hall), [`person`] (walker), [`drone`] (flight),
+//! [`scene`]/[`world`]/[`texture`] (static hall), [`person`] (walker) with [`walk`] (its plan) and
+//! [`view`] (what the camera can see, for the plan), [`drone`] (flight),
 //! [`render`] (ray caster), [`lens`] + [`aps`] (RGB frames), [`dvs`] (events), [`radar_scene`]
 //! (scatterers for `uavsafe_radar`), [`altimeter`], [`imu`], [`labels`], [`acquisition`] (one
 //! recording), [`calibration`] (corner-reflector recording), [`table`] (Table II), [`dataset`].
@@ -29,6 +30,8 @@ pub mod scene;
 pub mod sink;
 pub mod table;
 pub mod texture;
+pub mod view;
+pub mod walk;
 pub mod world;
 
 pub use acquisition::{AcquisitionSpec, AcquisitionStats, SimConfig};

@@ -1,16 +1,16 @@
-//! The walking person: six subjects (clothing colour, height, build, pace), an articulated body of
-//! capsules (head, torso, upper/lower arms and legs) swinging with the gait phase, and a random walk
-//! between waypoints in the scene's walk regions (crossing, coming close, turning, leaving the view and
-//! coming back).
+//! The walking person: six subjects (clothing colour, height, build, pace), varied per acquisition
+//! (that day's clothes, shoes, pace), an articulated body of capsules (head, torso, upper/lower arms
+//! and legs) swinging with the gait phase, and a walk through the scene's walk regions planned by
+//! [`crate::walk`] (crossing, coming close, turning, leaving the view and coming back).
 
-use std::collections::VecDeque;
 use std::f64::consts::{PI, TAU};
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::geom::{V3, add, dot, norm, scale, sub};
-use crate::world::{Rect, World};
+use crate::walk::{WALK_DT, WalkView, wrap};
+use crate::world::World;
 
 /// One walking subject (1–6).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -96,7 +96,95 @@ impl Subject {
             skin,
         }
     }
+
+    /// Subject `id` (1–6) as they came to one acquisition: the same person (skin; height, build and
+    /// pace near their own) in that day's shoes, clothes and mood. Height ± 5 cm (shoes, posture)
+    /// within 1.50–1.98 m; build × 0.92–1.08 (clothing) within 0.80–1.25; pace × 0.85–1.15 within
+    /// 0.75–1.5 m/s; shirt and trousers the subject's own colours with each channel × e^U(−0.2, 0.2)
+    /// and the whole × e^U(−0.35, 0.35) (fading, a similar garment), or with probability 0.3 (shirt:
+    /// a jacket or high-visibility vest) and 0.2 (trousers) a colour of [`JACKETS`] / [`TROUSERS`],
+    /// jittered the same way; reflectances kept within 0.02–0.9 (a brighter draw scaled back to 0.9
+    /// at its brightest channel).
+    pub fn varied(id: u8, rng: &mut ChaCha8Rng) -> Subject {
+        let base = Subject::get(id);
+        let height_m = (base.height_m + rng.random_range(-0.05..0.05)).clamp(1.50, 1.98);
+        let build = (base.build * rng.random_range(0.92..1.08)).clamp(0.80, 1.25);
+        let speed_mps = (base.speed_mps * rng.random_range(0.85..1.15)).clamp(0.75, 1.5);
+        let mut garment = |own: [f32; 3], others: &[[f32; 3]], p_other: f64| {
+            let c = if rng.random_bool(p_other) {
+                others[rng.random_range(0..others.len())]
+            } else {
+                own
+            };
+            let all = rng.random_range(-0.35..0.35f32).exp();
+            let c = c.map(|v| v * all * rng.random_range(-0.2..0.2f32).exp());
+            // Brighter than white cloth is scaled back (keeping the hue), darker than black clamped.
+            let top = c.iter().fold(0.0f32, |a, &b| a.max(b));
+            let k = if top > 0.9 { 0.9 / top } else { 1.0 };
+            c.map(|v| (v * k).clamp(0.02, 0.9))
+        };
+        let shirt = garment(base.shirt, &JACKETS, 0.3);
+        let trousers = garment(base.trousers, &TROUSERS, 0.2);
+        Subject {
+            height_m,
+            build,
+            speed_mps,
+            shirt,
+            trousers,
+            ..base
+        }
+    }
+
+    /// The vertical cylinder `(radius, top)` in metres, centred on the walker's floor position,
+    /// that holds the whole body at every gait phase and speed (the bounding boxes of its capsules),
+    /// for the walk planner's visibility checks.
+    pub fn envelope(&self) -> (f64, f64) {
+        let (mut r, mut top) = (0.0f64, 0.0f64);
+        for k in 0..32 {
+            for speed in [0.0, 0.6, 1.2] {
+                let w = WalkState {
+                    x: 0.0,
+                    y: 0.0,
+                    heading: 0.0,
+                    phase: k as f64 * TAU / 32.0,
+                    speed,
+                };
+                for c in body_at(self, w) {
+                    let (lo, hi) = c.bounds();
+                    let x = lo[0].abs().max(hi[0].abs());
+                    let y = lo[1].abs().max(hi[1].abs());
+                    r = r.max(x.hypot(y));
+                    top = top.max(hi[2]);
+                }
+            }
+        }
+        // Margin for the phases between the samples.
+        (r + 0.03, top + 0.03)
+    }
 }
+
+/// Garments worn over a subject's own shirt in some acquisitions (linear reflectance): high-
+/// visibility yellow and orange, navy, white, black, beige, grey, dark green, maroon, light blue.
+pub const JACKETS: [[f32; 3]; 10] = [
+    [0.70, 0.72, 0.06],
+    [0.85, 0.30, 0.03],
+    [0.04, 0.06, 0.20],
+    [0.80, 0.80, 0.78],
+    [0.04, 0.04, 0.04],
+    [0.50, 0.42, 0.30],
+    [0.30, 0.30, 0.30],
+    [0.06, 0.20, 0.08],
+    [0.30, 0.04, 0.06],
+    [0.35, 0.50, 0.70],
+];
+
+/// Other trousers (linear reflectance): black, denim, grey, khaki.
+pub const TROUSERS: [[f32; 3]; 4] = [
+    [0.04, 0.04, 0.04],
+    [0.08, 0.12, 0.25],
+    [0.25, 0.25, 0.25],
+    [0.40, 0.36, 0.24],
+];
 
 /// The kind of a body part (sets its radar cross-section).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -235,11 +323,6 @@ pub struct Walker {
     samples: Vec<WalkState>,
 }
 
-const WALK_DT: f64 = 0.02;
-
-/// Where the drone is, seen from the walker's planner: floor position and yaw (0 = looking +y).
-pub type ViewAnchor<'a> = &'a dyn Fn(f64) -> (f64, f64, f64);
-
 impl Walker {
     /// A walker standing still at `(x, y)` facing `heading` (for tests and calibration).
     pub fn standing(subject: Subject, x: f64, y: f64, heading: f64) -> Self {
@@ -280,103 +363,20 @@ impl Walker {
         }
     }
 
-    /// A random walk of `duration_s` seconds through `world.walk`; waypoints are drawn preferably
-    /// (65 %) inside the camera's view 1.5–7 m ahead of the drone (`anchor`), otherwise anywhere
-    /// in a region, so the person crosses, comes close, turns, leaves the view and comes back.
+    /// A walk of `duration_s` seconds (states kept one second beyond) through `world.walk`, seen by
+    /// the camera `view`: wandering between waypoints (crossing, coming close, turning) with
+    /// out-of-view episodes and, in some acquisitions, a late entry; an acquisition of
+    /// [`crate::walk::MIN_DURATION_S`] or more is planned to hold both classes (see [`crate::walk`]).
     pub fn random(
         subject: Subject,
         world: &World,
-        anchor: ViewAnchor<'_>,
+        view: &dyn WalkView,
         duration_s: f64,
         rng: &mut ChaCha8Rng,
     ) -> Self {
-        let regions = &world.walk;
-        let n = (duration_s / WALK_DT).ceil() as usize + 2;
-        let mut samples = Vec::with_capacity(n);
-        // The region the camera looks into (4 m ahead of the drone), preferred when choosing regions.
-        let view_region = |t: f64| {
-            let (ax, ay, yaw) = anchor(t);
-            regions
-                .iter()
-                .position(|r| r.contains(ax - 4.0 * yaw.sin(), ay + 4.0 * yaw.cos()))
-        };
-        let mut region =
-            view_region(0.0).unwrap_or_else(|| rng.random_range(0..regions.len().max(1)));
-        let (mut x, mut y) = pick_point(&regions[region], anchor(0.0), rng, 0.8);
-        let mut heading = rng.random_range(-PI..PI);
-        let mut phase = rng.random_range(0.0..TAU);
-        let mut speed = 0.0f64;
-        let mut leg_speed = subject.speed_mps;
-        let mut queue: VecDeque<(f64, f64)> = VecDeque::new();
-        let mut pause = 0.0f64;
-        let stride = stride_length(&subject);
-        for i in 0..n {
-            let t = i as f64 * WALK_DT;
-            samples.push(WalkState {
-                x,
-                y,
-                heading,
-                phase,
-                speed,
-            });
-            if pause > 0.0 {
-                pause -= WALK_DT;
-                speed = (speed - 2.0 * WALK_DT).max(0.0);
-            } else {
-                if queue.is_empty() {
-                    let next = if rng.random_bool(0.5) {
-                        region
-                    } else {
-                        let nb: Vec<usize> = (0..regions.len())
-                            .filter(|&j| regions[region].intersect(&regions[j]).is_some())
-                            .collect();
-                        match view_region(t) {
-                            Some(v) if nb.contains(&v) && rng.random_bool(0.6) => v,
-                            _ => nb[rng.random_range(0..nb.len())],
-                        }
-                    };
-                    if next != region
-                        && let Some(o) = regions[region].intersect(&regions[next])
-                    {
-                        queue.push_back(((o.x0 + o.x1) / 2.0, (o.y0 + o.y1) / 2.0));
-                    }
-                    queue.push_back(pick_point(&regions[next], anchor(t), rng, 0.65));
-                    region = next;
-                    leg_speed = subject.speed_mps * rng.random_range(0.75..1.2);
-                }
-                let (tx, ty) = queue[0];
-                let (dx, dy) = (tx - x, ty - y);
-                let dist = dx.hypot(dy);
-                if dist < 0.15 {
-                    queue.pop_front();
-                    if queue.is_empty() && rng.random_bool(0.3) {
-                        pause = rng.random_range(0.5..2.0);
-                    }
-                } else {
-                    let want = dy.atan2(dx);
-                    let err = wrap(want - heading);
-                    let max_turn = 2.5 * WALK_DT;
-                    heading = wrap(heading + err.clamp(-max_turn, max_turn));
-                    // Slow down to turn on the spot when the target is behind.
-                    let target_speed = if err.abs() > 1.0 {
-                        0.3 * leg_speed
-                    } else {
-                        leg_speed
-                    };
-                    speed += (target_speed - speed).clamp(-2.0 * WALK_DT, 2.0 * WALK_DT);
-                    let step = (speed * WALK_DT).min(dist);
-                    let (nx, ny) = (x + step * heading.cos(), y + step * heading.sin());
-                    if world.walkable(nx, ny) {
-                        x = nx;
-                        y = ny;
-                    } else {
-                        // Leave the curve and head straight for the target (inside a region).
-                        x += step * dx / dist;
-                        y += step * dy / dist;
-                    }
-                }
-            }
-            phase = (phase + TAU * speed / stride * WALK_DT).rem_euclid(TAU);
+        let samples = crate::walk::plan(&subject, world, view, duration_s, rng);
+        if samples.is_empty() {
+            return Walker::standing(subject, 0.0, 0.0, 0.0);
         }
         Walker {
             subject,
@@ -415,35 +415,9 @@ impl Walker {
     }
 }
 
-fn stride_length(s: &Subject) -> f64 {
+/// Length of one gait cycle (two steps), metres.
+pub(crate) fn stride_length(s: &Subject) -> f64 {
     0.8 * s.height_m
-}
-
-fn wrap(a: f64) -> f64 {
-    (a + PI).rem_euclid(TAU) - PI
-}
-
-/// A point in `r`, with probability `p_view` inside the drone's view wedge (±25°, 1.5–7 m ahead).
-fn pick_point(r: &Rect, anchor: (f64, f64, f64), rng: &mut ChaCha8Rng, p_view: f64) -> (f64, f64) {
-    let m = 0.3;
-    let uniform = |rng: &mut ChaCha8Rng| {
-        (
-            rng.random_range(r.x0 + m..(r.x1 - m).max(r.x0 + m + 1e-6)),
-            rng.random_range(r.y0 + m..(r.y1 - m).max(r.y0 + m + 1e-6)),
-        )
-    };
-    if rng.random_bool(p_view) {
-        let (ax, ay, yaw) = anchor;
-        for _ in 0..30 {
-            let d = rng.random_range(1.5..7.0);
-            let a = yaw + rng.random_range(-0.44..0.44f64);
-            let (x, y) = (ax - d * a.sin(), ay + d * a.cos());
-            if x > r.x0 + m && x < r.x1 - m && y > r.y0 + m && y < r.y1 - m {
-                return (x, y);
-            }
-        }
-    }
-    uniform(rng)
 }
 
 /// The body of `s` in floor state `w`.
@@ -596,8 +570,10 @@ mod tests {
     fn random_walk_stays_in_the_walk_regions() {
         let world = crate::scene::build(crate::scene::Background::Aisles, 5);
         let mut rng = ChaCha8Rng::seed_from_u64(9);
-        let anchor = |_t: f64| (0.0, 0.0, 0.0);
-        let w = Walker::random(Subject::get(2), &world, &anchor, 30.0, &mut rng);
+        let drone = crate::drone::DroneTrajectory::steady([0.0, 0.0, 1.5], 0.0, 0.0);
+        let view =
+            crate::view::CameraView::new(&drone, &world, Default::default(), Default::default());
+        let w = Walker::random(Subject::get(2), &world, &view, 30.0, &mut rng);
         let mut moved = 0.0;
         let mut last = w.state(0.0);
         for k in 0..1500 {
@@ -610,5 +586,68 @@ mod tests {
             last = st;
         }
         assert!(moved > 10.0, "walked only {moved} m in 30 s");
+    }
+
+    #[test]
+    fn varied_subjects_stay_themselves_within_human_ranges() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for id in 1..=6u8 {
+            let base = Subject::get(id);
+            let draws: Vec<Subject> = (0..200).map(|_| Subject::varied(id, &mut rng)).collect();
+            for s in &draws {
+                assert_eq!((s.id, s.skin), (base.id, base.skin));
+                // Adult heights; shoes and posture change a subject by a few centimetres only.
+                assert!((1.50..=1.98).contains(&s.height_m));
+                assert!((s.height_m - base.height_m).abs() <= 0.05 + 1e-12);
+                assert!((0.8..=1.25).contains(&s.build));
+                // Indoor walking speeds, 0.75–1.5 m/s.
+                assert!((0.75..=1.5).contains(&s.speed_mps));
+                for c in s.shirt.iter().chain(&s.trousers) {
+                    assert!((0.02..=0.9).contains(c), "reflectance {c}");
+                }
+            }
+            // Different clothes on different days: no two shirts alike, and most keep the
+            // subject's own hue (a channel ratio near the base's), some are other garments.
+            let hue = |c: [f32; 3]| [c[0] / c[1].max(1e-3), c[2] / c[1].max(1e-3)];
+            let own = draws
+                .iter()
+                .filter(|s| {
+                    let (a, b) = (hue(s.shirt), hue(base.shirt));
+                    (0..2).all(|i| (a[i] / b[i]).ln().abs() <= 0.41)
+                })
+                .count();
+            assert!(
+                (110..=190).contains(&own),
+                "subject {id}: {own} of 200 in own colours"
+            );
+            for (i, a) in draws.iter().enumerate() {
+                for b in &draws[i + 1..] {
+                    assert_ne!(a.shirt, b.shirt);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn envelope_holds_the_body_at_any_phase_and_speed() {
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        for _ in 0..300 {
+            let s = Subject::varied(rng.random_range(1..=6), &mut rng);
+            let (r, top) = s.envelope();
+            let w = WalkState {
+                x: 2.0,
+                y: -1.0,
+                heading: rng.random_range(-PI..PI),
+                phase: rng.random_range(0.0..TAU),
+                speed: rng.random_range(0.0..2.0),
+            };
+            for c in body_at(&s, w) {
+                // Every point of a capsule lies within r of its axis ends' hull.
+                for p in [c.a, c.b] {
+                    assert!((p[0] - 2.0).hypot(p[1] + 1.0) + c.r <= r, "{s:?}");
+                    assert!(p[2] + c.r <= top && p[2] - c.r >= -0.05);
+                }
+            }
+        }
     }
 }

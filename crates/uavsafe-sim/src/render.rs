@@ -166,12 +166,18 @@ impl Renderer {
         Some((r, zmin.max(0.0)))
     }
 
-    fn bin(&self, lists: &mut [Vec<(f64, Prim)>], rect: [f64; 4], z: f64, p: Prim) {
+    /// The tiles (x0, y0, x1, y1), inclusive, that the screen rectangle `rect` touches.
+    fn tile_range(&self, rect: [f64; 4]) -> (usize, usize, usize, usize) {
         let (w, h) = self.size();
         let tx0 = (rect[0].max(0.0) as usize / TILE).min(self.tiles_x - 1);
         let ty0 = (rect[1].max(0.0) as usize / TILE).min(self.tiles_y - 1);
         let tx1 = (rect[2].min(w as f64 - 1.0).max(0.0) as usize / TILE).min(self.tiles_x - 1);
         let ty1 = (rect[3].min(h as f64 - 1.0).max(0.0) as usize / TILE).min(self.tiles_y - 1);
+        (tx0, ty0, tx1, ty1)
+    }
+
+    fn bin(&self, lists: &mut [Vec<(f64, Prim)>], rect: [f64; 4], z: f64, p: Prim) {
+        let (tx0, ty0, tx1, ty1) = self.tile_range(rect);
         for ty in ty0..=ty1 {
             for tx in tx0..=tx1 {
                 lists[ty * self.tiles_x + tx].push((z, p));
@@ -179,12 +185,32 @@ impl Renderer {
         }
     }
 
-    /// Renders `world` and the `person` capsules seen from `pose` into `out` (resized as needed).
-    pub fn render(&self, world: &World, pose: &DronePose, person: &[Capsule], out: &mut Image) {
-        let (w, h) = self.size();
-        if out.width != w || out.height != h || out.rgb.len() != w * h {
-            *out = Image::new(w, h);
+    /// Number of 16×16 tiles of the image (the length of the flags of [`Renderer::render_tiles`]).
+    pub fn tile_count(&self) -> usize {
+        self.tiles_x * self.tiles_y
+    }
+
+    /// Sets the flag of every tile (row-major, 16×16 pixels) that the `person` capsules can cover
+    /// seen from `pose`: the person is nowhere else in the image.
+    pub fn mark_person_tiles(&self, pose: &DronePose, person: &[Capsule], tiles: &mut [bool]) {
+        for c in person {
+            let (lo, hi) = c.bounds();
+            if let Some((r, _)) = self.screen_rect(pose, lo, hi) {
+                let (tx0, ty0, tx1, ty1) = self.tile_range(r);
+                for ty in ty0..=ty1 {
+                    tiles[ty * self.tiles_x + tx0..=ty * self.tiles_x + tx1].fill(true);
+                }
+            }
         }
+    }
+
+    /// The primitives that can cover each 16×16 tile, nearest camera depth first.
+    fn tile_lists(
+        &self,
+        world: &World,
+        pose: &DronePose,
+        person: &[Capsule],
+    ) -> Vec<Vec<(f64, Prim)>> {
         let mut lists: Vec<Vec<(f64, Prim)>> = vec![Vec::new(); self.tiles_x * self.tiles_y];
         for (i, b) in world.boxes.iter().enumerate() {
             if let Some((r, z)) = self.screen_rect(pose, b.aabb.min, b.aabb.max) {
@@ -200,44 +226,119 @@ impl Renderer {
         for l in &mut lists {
             l.sort_by(|a, b| a.0.total_cmp(&b.0));
         }
+        lists
+    }
+
+    /// The nearest surface along the ray `o + t d` (`inv = 1 / d`) among the hall and the tile's
+    /// primitives `list`: distance, the primitive hit (with the box face's axis) if any, and the hall
+    /// surface and axis where the ray leaves the hall. (Always inlined: it is the renderer's inner
+    /// loop, and a call per pixel costs some 7 % of a render.)
+    #[inline(always)]
+    fn nearest(
+        world: &World,
+        person: &[Capsule],
+        list: &[(f64, Prim)],
+        o: V3,
+        d: V3,
+        inv: V3,
+    ) -> Hit {
+        let (mut best, surface, axis) = world.exit_room(o, inv);
+        let mut hit: Option<(Prim, usize)> = None;
+        for &(z, p) in list {
+            if z > best {
+                break;
+            }
+            match p {
+                Prim::Box(i) => {
+                    if let Some((t, ax)) = world.boxes[i].aabb.hit(o, inv, 1e-4, best) {
+                        best = t;
+                        hit = Some((p, ax));
+                    }
+                }
+                Prim::Person(i) => {
+                    if let Some(t) = person[i].hit(o, d)
+                        && t < best
+                    {
+                        best = t;
+                        hit = Some((p, 0));
+                    }
+                }
+            }
+        }
+        Hit {
+            t: best,
+            prim: hit,
+            surface,
+            axis,
+        }
+    }
+
+    /// Renders `world` and the `person` capsules seen from `pose` into `out` (resized as needed).
+    pub fn render(&self, world: &World, pose: &DronePose, person: &[Capsule], out: &mut Image) {
+        let (w, h) = self.size();
+        if out.width != w || out.height != h || out.rgb.len() != w * h {
+            *out = Image::new(w, h);
+        }
+        out.min_depth_m = self.render_impl(world, pose, person, out, None);
+    }
+
+    /// Renders like [`Renderer::render`] the pixels of the tiles flagged in `tiles` (see
+    /// [`Renderer::mark_person_tiles`]); the other pixels of `out` and its `min_depth_m` are left
+    /// as they are. Where the person alone moves fast, the rest of the image need not be rendered
+    /// again as often.
+    pub fn render_tiles(
+        &self,
+        world: &World,
+        pose: &DronePose,
+        person: &[Capsule],
+        out: &mut Image,
+        tiles: &[bool],
+    ) {
+        let (w, h) = self.size();
+        if out.width != w || out.height != h || out.rgb.len() != w * h {
+            *out = Image::new(w, h);
+        }
+        self.render_impl(world, pose, person, out, Some(tiles));
+    }
+
+    /// Renders the pixels of the flagged tiles (all without `filter`) and returns the smallest
+    /// background depth among them.
+    fn render_impl(
+        &self,
+        world: &World,
+        pose: &DronePose,
+        person: &[Capsule],
+        out: &mut Image,
+        filter: Option<&[bool]>,
+    ) -> f64 {
+        let w = self.size().0;
+        let lists = self.tile_lists(world, pose, person);
         // Only lights near the drone matter (inverse-square fall-off).
         let lit = world.lighting_near(pose.pos, 6);
         let o = pose.pos;
         let rot = pose.rot;
         let tiles_x = self.tiles_x;
-        let min_depth = out
-            .rgb
+        out.rgb
             .par_chunks_mut(w)
             .zip(out.mask.par_chunks_mut(w))
             .enumerate()
             .map(|(v, (rgb_row, mask_row))| {
                 let mut row_min = f64::INFINITY;
+                let row_tiles = (v / TILE) * tiles_x;
                 for u in 0..w {
+                    if let Some(f) = filter
+                        && !f[row_tiles + u / TILE]
+                    {
+                        continue;
+                    }
                     let d = rot.mul_vec(self.rays[v * w + u]);
                     let inv = [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]];
-                    let (mut best, surface, axis) = world.exit_room(o, inv);
-                    let mut hit: Option<(Prim, usize)> = None;
-                    for &(z, p) in &lists[(v / TILE) * tiles_x + u / TILE] {
-                        if z > best {
-                            break;
-                        }
-                        match p {
-                            Prim::Box(i) => {
-                                if let Some((t, ax)) = world.boxes[i].aabb.hit(o, inv, 1e-4, best) {
-                                    best = t;
-                                    hit = Some((p, ax));
-                                }
-                            }
-                            Prim::Person(i) => {
-                                if let Some(t) = person[i].hit(o, d)
-                                    && t < best
-                                {
-                                    best = t;
-                                    hit = Some((p, 0));
-                                }
-                            }
-                        }
-                    }
+                    let Hit {
+                        t: best,
+                        prim: hit,
+                        surface,
+                        axis,
+                    } = Self::nearest(world, person, &lists[row_tiles + u / TILE], o, d, inv);
                     let x = add(o, scale(d, best));
                     let (albedo, n, is_person) = match hit {
                         Some((Prim::Person(i), _)) => (person[i].colour, person[i].normal(x), true),
@@ -263,9 +364,50 @@ impl Renderer {
                 }
                 row_min
             })
-            .reduce(|| f64::INFINITY, f64::min);
-        out.min_depth_m = min_depth;
+            .reduce(|| f64::INFINITY, f64::min)
     }
+
+    /// The person mask that [`Renderer::render`] would give (1 where the person is the nearest
+    /// surface), without shading and only on the tiles the person's capsules can cover: the labels'
+    /// ground truth at a small fraction of a render's cost. `mask` is resized to width × height.
+    pub fn person_mask(
+        &self,
+        world: &World,
+        pose: &DronePose,
+        person: &[Capsule],
+        mask: &mut Vec<u8>,
+    ) {
+        let (w, h) = self.size();
+        mask.clear();
+        mask.resize(w * h, 0);
+        if person.is_empty() {
+            return;
+        }
+        let lists = self.tile_lists(world, pose, person);
+        let o = pose.pos;
+        for (ti, list) in lists.iter().enumerate() {
+            if !list.iter().any(|(_, p)| matches!(p, Prim::Person(_))) {
+                continue;
+            }
+            let (tx, ty) = (ti % self.tiles_x, ti / self.tiles_x);
+            for v in ty * TILE..((ty + 1) * TILE).min(h) {
+                for u in tx * TILE..((tx + 1) * TILE).min(w) {
+                    let d = pose.rot.mul_vec(self.rays[v * w + u]);
+                    let inv = [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]];
+                    let hit = Self::nearest(world, person, list, o, d, inv);
+                    mask[v * w + u] = matches!(hit.prim, Some((Prim::Person(_), _))) as u8;
+                }
+            }
+        }
+    }
+}
+
+/// What a pixel's ray hits first.
+struct Hit {
+    t: f64,
+    prim: Option<(Prim, usize)>,
+    surface: usize,
+    axis: usize,
 }
 
 #[inline]
@@ -314,5 +456,61 @@ mod tests {
         let head = r.project(&pose, [1.5, 4.0, 1.6]).unwrap();
         let i = head[0] as usize + head[1] as usize * 346;
         assert_eq!(img.mask[i], 1);
+    }
+
+    #[test]
+    fn person_mask_is_the_rendered_mask() {
+        let world = crate::scene::build(crate::scene::Background::Aisles, 4);
+        let r = Renderer::new(Intrinsics::default(), Mount::default());
+        let pose = DroneTrajectory::steady([0.1, 0.3, 1.7], 0.05, 0.0).pose(0.0);
+        let mut img = Image::new(1, 1);
+        let mut mask = Vec::new();
+        let mut covered = 0;
+        // In the open, partly behind a rack, at the edge of the view, out of it.
+        for (x, y) in [(0.5, 4.0), (2.6, 6.0), (3.5, 9.0), (-2.0, 2.2), (4.0, 0.5)] {
+            let body = Walker::standing(Subject::get(3), x, y, 0.7).body(0.0);
+            r.render(&world, &pose, &body, &mut img);
+            r.person_mask(&world, &pose, &body, &mut mask);
+            assert!(mask == img.mask, "masks differ at ({x}, {y})");
+            covered += mask.iter().filter(|&&m| m != 0).count();
+        }
+        assert!(covered > 1000, "{covered}");
+        r.person_mask(&world, &pose, &[], &mut mask);
+        assert!(mask.len() == 346 * 260 && mask.iter().all(|&m| m == 0));
+    }
+
+    #[test]
+    fn render_tiles_renders_the_flagged_tiles_only() {
+        let world = crate::scene::build(crate::scene::Background::Shelves, 2);
+        let r = Renderer::new(Intrinsics::default(), Mount::default());
+        let tr = DroneTrajectory::steady([0.0, 0.0, 1.5], 0.0, 0.3);
+        let walker = Walker::straight(Subject::get(5), -1.0, 3.0, 1.4, 0.0, 1.0);
+        let (p0, p1) = (tr.pose(0.0), tr.pose(0.01));
+        let (b0, b1) = (walker.body(0.0), walker.body(0.01));
+        let mut old = Image::new(1, 1);
+        r.render(&world, &p0, &b0, &mut old);
+        let mut whole = Image::new(1, 1);
+        r.render(&world, &p1, &b1, &mut whole);
+        let mut flags = vec![false; r.tile_count()];
+        r.mark_person_tiles(&p0, &b0, &mut flags);
+        r.mark_person_tiles(&p1, &b1, &mut flags);
+        let n = flags.iter().filter(|&&f| f).count();
+        assert!(n > 5 && n < flags.len() / 2, "{n} tiles");
+        let mut part = old.clone();
+        r.render_tiles(&world, &p1, &b1, &mut part, &flags);
+        let mut changed = 0;
+        for i in 0..346 * 260 {
+            let tile = (i / 346 / TILE) * r.tiles_x + (i % 346) / TILE;
+            let want = if flags[tile] { &whole } else { &old };
+            assert_eq!(
+                (part.rgb[i], part.mask[i]),
+                (want.rgb[i], want.mask[i]),
+                "pixel {i}"
+            );
+            changed += (flags[tile] && old.rgb[i] != whole.rgb[i]) as usize;
+        }
+        // The person is wholly inside the flagged tiles, before and after.
+        assert_eq!(part.mask, whole.mask);
+        assert!(changed > 100 && part.min_depth_m == old.min_depth_m);
     }
 }

@@ -326,6 +326,11 @@ pub fn build(bg: Background, seed: u64) -> World {
             w.walk.push(rect(-4.4, 12.8, 4.4, 15.5));
         }
     }
+    // Side pockets beside the drone's start, free of furniture in every scene (all of it stands
+    // 2 m ahead or more): where a subject steps out of the camera's view. They touch the regions
+    // ahead at y = 1.5–1.7 and do not meet under the drone.
+    w.walk
+        .extend([rect(-4.4, -1.5, -1.2, 1.7), rect(1.2, -1.5, 4.4, 1.7)]);
     wall_reflectors(&mut w);
     w
 }
