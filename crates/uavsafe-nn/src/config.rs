@@ -89,7 +89,8 @@ pub struct TrainConfig {
     pub curriculum: Curriculum,
     /// Train on every `frame_stride`-th frame in each epoch, the offset moving by one each epoch,
     /// so consecutive near-duplicate frames (30 FPS) are spread over epochs rather than repeated
-    /// within one; 1 = every frame every epoch.
+    /// within one; 1 = every frame every epoch. Validation scores every `frame_stride`-th frame
+    /// (the same frames each epoch).
     #[serde(default = "default_stride")]
     pub frame_stride: usize,
     /// Augmentation (off by default, as in the paper).

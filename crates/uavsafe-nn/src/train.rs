@@ -248,7 +248,11 @@ impl<S: SampleSource> Run<'_, S> {
         let (mut sum, mut n) = (0.0, 0usize);
         let mut predictions = Vec::with_capacity(val.len());
         let mut truths = Vec::with_capacity(val.len());
-        let all: Vec<usize> = (0..val.len()).collect();
+        // Every `frame_stride`-th frame, the same ones each epoch so that epochs compare: at
+        // 30 FPS neighbouring frames are near-duplicates and add cost, not information.
+        let all: Vec<usize> = (0..val.len())
+            .step_by(self.config.frame_stride.max(1))
+            .collect();
         for chunk in all.chunks(self.config.batch_size) {
             let samples = self.load(val, chunk)?;
             let x = input_tensor(stack(&samples), samples.len(), h, w, &plain);

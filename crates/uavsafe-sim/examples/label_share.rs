@@ -1,5 +1,7 @@
 //! Present/absent frame counts of every acquisition of the table, from the labels' geometry alone
-//! (`acquisition::frame_labels`, no sensor simulated).
+//! (`acquisition::frame_labels`, no sensor simulated), and how the people in view are framed: the
+//! share of boxes cut by the image edge (a person too close, or walking in or out) and the median
+//! box height.
 //!
 //! `cargo run --release -p uavsafe-sim --example label_share -- [DURATION_S] [SEED] [NAME...]`
 
@@ -13,6 +15,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let only = &args[args.len().min(2)..];
     let cfg = SimConfig::default();
     let (mut present, mut total) = (0usize, 0usize);
+    let (mut cut, mut heights) = (0usize, Vec::new());
     for spec in table::acquisitions(seed) {
         if !only.is_empty() && !only.contains(&spec.name) {
             continue;
@@ -28,7 +31,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!("{:<22} {:>4}/{:<4} {trace}", spec.name, p, labels.len());
         present += p;
         total += labels.len();
+        for l in labels.iter().filter(|l| l.present) {
+            let [x1, y1, x2, y2] = l.bbox;
+            // Within half a pixel of the 346 × 260 image's border.
+            if x1 <= 0.005 || y1 <= 0.005 || x2 >= 0.995 || y2 >= 0.995 {
+                cut += 1;
+            }
+            heights.push(y2 - y1);
+        }
     }
+    heights.sort_by(f32::total_cmp);
+    println!(
+        "boxes cut by the image edge {:.1} %, median box height {:.2} of the image",
+        100.0 * cut as f64 / present.max(1) as f64,
+        heights.get(heights.len() / 2).copied().unwrap_or(0.0)
+    );
     println!(
         "present {present} absent {} of {total} frames: absent share {:.1} %",
         total - present,

@@ -43,7 +43,7 @@ pub const DWELL_S: (f64, f64) = (3.0, 8.0);
 /// Seconds the subject stands still out of view in each episode.
 pub const HOLD_S: (f64, f64) = (0.2, 1.5);
 /// Acquisitions at least this long are planned to hold both classes.
-pub const MIN_DURATION_S: f64 = 3.0;
+pub const MIN_DURATION_S: f64 = 4.0;
 /// Fewest seconds certainly out of view in a plan (the labels' target is 0.5 s absent).
 pub const MIN_HIDDEN_S: f64 = 0.7;
 /// Fewest seconds clearly in view in a plan (the labels' target is 1 s present).
@@ -58,8 +58,10 @@ const MAX_TURN_RPS: f64 = 2.5;
 const MAX_ACCEL: f64 = 2.0;
 /// Distance kept from the walk regions' edges when choosing waypoints, metres.
 const EDGE_M: f64 = 0.3;
-/// Out-of-view spots are chosen at least this far (floor distance) from the drone, metres.
-const DRONE_CLEARANCE_M: f64 = 1.5;
+/// Wandering waypoints and out-of-view spots are chosen at least this far (floor distance) from
+/// the drone, metres: a subject within reach of the drone fills the frame (feet and head cut off),
+/// and the paper's subjects walk mostly at mid range ahead of it.
+const DRONE_CLEARANCE_M: f64 = 2.5;
 /// Candidate waypoints drawn per out-of-view or into-view choice.
 const CANDIDATES: usize = 64;
 /// Radius around the subject of most out-of-view candidates, metres.
@@ -433,14 +435,14 @@ impl<'a> Walk<'a> {
         Some((p, pts, gk, (first.1 - p.1).atan2(first.0 - p.0)))
     }
 
-    /// A point just outside the field of view at `t`: 1–7 m out along one of its side edges, then
+    /// A point just outside the field of view at `t`: 2.5–8 m out along one of its side edges, then
     /// 0.1–1.5 m beyond the subject's envelope sideways (where a subject steps out of view), if in a
     /// region.
     fn edge_point(&self, t: f64, rng: &mut ChaCha8Rng) -> Option<((f64, f64), usize)> {
         let (ax, ay, yaw) = self.view.anchor(t);
         let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
         let a = yaw + side * self.view.half_fov_rad();
-        let d = rng.random_range(1.0..7.0);
+        let d = rng.random_range(2.5..8.0);
         let out = rng.random_range(self.radius + 0.1..self.radius + 1.5);
         // Along the edge ray (−sin a, cos a), then along its outward normal.
         let p = (
@@ -512,11 +514,11 @@ impl<'a> Walk<'a> {
         d / (v - drone_v * along).max(0.3 * v)
     }
 
-    /// A point clearly in view at about `t` (2–6 m ahead of the drone, within ±25° of its axis).
+    /// A point clearly in view at about `t` (3–7 m ahead of the drone, within ±25° of its axis).
     fn view_point(&self, t: f64, rng: &mut ChaCha8Rng) -> Option<(f64, f64)> {
         let (ax, ay, yaw) = self.view.anchor(t);
         (0..CANDIDATES).find_map(|_| {
-            let d = rng.random_range(2.0..6.0);
+            let d = rng.random_range(3.0..7.0);
             let a = yaw + rng.random_range(-0.44..0.44f64);
             let p = (ax - d * a.sin(), ay + d * a.cos());
             (self.inside(p) && self.view.seen(t, p.0, p.1, self.subject.height_m)).then_some(p)
@@ -580,7 +582,10 @@ impl<'a> Walk<'a> {
                 .unwrap_or_else(|| (vec![p], (p.0 - from.0).hypot(p.1 - from.1)));
             let t_arr = t + self.travel_s(len);
             pick = Some((pts, next));
-            if !self.view.hidden(t_arr, p.0, p.1, self.radius, self.top) {
+            let (ax, ay, _) = self.view.anchor(t_arr);
+            if !self.view.hidden(t_arr, p.0, p.1, self.radius, self.top)
+                && (p.0 - ax).hypot(p.1 - ay) >= DRONE_CLEARANCE_M
+            {
                 break;
             }
         }
@@ -746,7 +751,7 @@ pub(crate) fn wrap(a: f64) -> f64 {
 }
 
 /// A point in `r` at least [`EDGE_M`] from its edges, with probability `p_view` inside the drone's
-/// view wedge (±25°, 1.5–7 m ahead of `anchor` = (x, y, yaw)).
+/// view wedge (±25°, 2.5–7 m ahead of `anchor` = (x, y, yaw)).
 fn pick_point(r: &Rect, anchor: (f64, f64, f64), rng: &mut ChaCha8Rng, p_view: f64) -> (f64, f64) {
     let m = EDGE_M;
     let uniform = |rng: &mut ChaCha8Rng| {
@@ -758,7 +763,7 @@ fn pick_point(r: &Rect, anchor: (f64, f64, f64), rng: &mut ChaCha8Rng, p_view: f
     if p_view > 0.0 && rng.random_bool(p_view) {
         let (ax, ay, yaw) = anchor;
         for _ in 0..30 {
-            let d = rng.random_range(1.5..7.0);
+            let d = rng.random_range(DRONE_CLEARANCE_M..7.0);
             let a = yaw + rng.random_range(-0.44..0.44f64);
             let (x, y) = (ax - d * a.sin(), ay + d * a.cos());
             if x > r.x0 + m && x < r.x1 - m && y > r.y0 + m && y < r.y1 - m {
