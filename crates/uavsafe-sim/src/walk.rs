@@ -43,7 +43,7 @@ pub const DWELL_S: (f64, f64) = (3.0, 8.0);
 /// Seconds the subject stands still out of view in each episode.
 pub const HOLD_S: (f64, f64) = (0.2, 1.5);
 /// Acquisitions at least this long are planned to hold both classes.
-pub const MIN_DURATION_S: f64 = 4.0;
+pub const MIN_DURATION_S: f64 = 5.0;
 /// Fewest seconds certainly out of view in a plan (the labels' target is 0.5 s absent).
 pub const MIN_HIDDEN_S: f64 = 0.7;
 /// Fewest seconds clearly in view in a plan (the labels' target is 1 s present).

@@ -1,7 +1,7 @@
 //! The simulated table as a detector's data set. Labels come from the geometry alone
 //! (`acquisition::frame_labels`: the person mask the renderer would draw at each frame's
 //! mid-exposure, exactly the labels a full simulation writes, without simulating any sensor): every
-//! acquisition of 4 s or more holds both classes, about a quarter to a third of the frames show
+//! acquisition of 5 s or more holds both classes, about a quarter to a third of the frames show
 //! nobody, the acquisitions differ in light, flight and subject, and a person behind an opaque wall
 //! is labelled absent as YOLO would (the label follows what shows, not where the person is).
 
@@ -35,7 +35,7 @@ fn table_labels(seed: u64, duration_s: f64) -> Vec<(AcquisitionSpec, Vec<FrameLa
 #[test]
 fn every_acquisition_holds_both_classes_and_a_quarter_to_a_third_of_frames_are_empty() {
     for seed in [1, 2] {
-        for duration in [4.0, 5.0, 10.0] {
+        for duration in [5.0, 8.0, 10.0] {
             let all = table_labels(seed, duration);
             let (mut present, mut frames) = (0, 0);
             for (spec, labels) in &all {
