@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! OUT/config.toml                      the run's config, for people
-//! OUT/losses.csv                       phase,epoch,train_loss,val_loss,steps (one row per epoch)
+//! OUT/losses.csv                       phase,epoch,train_loss,val_loss,val_box_hits,val_peak_f1,steps (one row per epoch)
 //! OUT/checkpoints/latest               name of the newest complete checkpoint
 //! OUT/checkpoints/box-0003/            after 3 epochs of phase 1 (or presence-NNNN for phase 2)
 //!     model.bpk                        weights (burnpack, with parameter ids)
