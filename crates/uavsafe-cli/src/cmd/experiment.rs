@@ -12,6 +12,7 @@ use crate::progress::{TrainBar, bar, line};
 #[derive(clap::Args)]
 pub struct Args {
     /// `quick` (≤ 30 min on 2 cores: small simulated dataset, reduced resolution and epochs),
+    /// `study` (the paper's 5 folds, 3 seeds, 10 s acquisitions; overnight on 2 cores),
     /// `paper` (full protocol: full resolution, 300 + 40 epochs, 5 folds; for a GPU) or `tiny` (CI).
     #[arg(long, default_value = "quick")]
     pub preset: String,

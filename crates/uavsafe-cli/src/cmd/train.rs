@@ -25,9 +25,9 @@ enum Display {
 pub enum Backend {
     /// burn's pure-Rust CPU backend.
     Flex,
-    /// burn's wgpu backend on Vulkan (build with `--features wgpu`).
+    /// burn's wgpu backend on Vulkan (build with `--features uavsafe-nn/wgpu`).
     Wgpu,
-    /// burn's CUDA backend (build with `--features cuda`).
+    /// burn's CUDA backend (build with `--features uavsafe-nn/cuda`).
     Cuda,
     /// burn's LibTorch backend on the CPU (build with `--features uavsafe-nn/tch`).
     Tch,
