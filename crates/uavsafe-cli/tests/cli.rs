@@ -322,6 +322,91 @@ fn assert_same_outcome(reference: &Path, killed: &Path, logs: &[String]) {
     assert!(left.is_empty(), "temporaries left behind: {left:?}");
 }
 
+/// The causes that anyhow prints under `Caused by:` when `main` returns an error: one per line,
+/// `    N: text` when there are several, `    text` when there is one; a blank line ends them.
+fn causes(stderr: &str) -> Vec<String> {
+    stderr
+        .lines()
+        .skip_while(|l| *l != "Caused by:")
+        .skip(1)
+        .take_while(|l| !l.trim().is_empty())
+        .map(|l| {
+            let l = l.trim();
+            match l.split_once(": ") {
+                Some((n, rest)) if n.parse::<usize>().is_ok() => rest.to_string(),
+                _ => l.to_string(),
+            }
+        })
+        .collect()
+}
+
+/// Every cause of a failed command is printed once: an error's message says what failed at its
+/// own level and leaves the why to its source (ARCHITECTURE.md, "Typed errors"), so the chain
+/// never repeats.
+fn assert_each_cause_once(err: &str) {
+    let c = causes(err);
+    assert!(!c.is_empty(), "no `Caused by:` list: {err}");
+    for cause in &c {
+        assert_eq!(
+            err.matches(cause.as_str()).count(),
+            1,
+            "{cause:?} repeated in:\n{err}"
+        );
+    }
+}
+
+#[test]
+fn a_nested_error_prints_its_cause_once() {
+    let dir = tempfile::tempdir().unwrap();
+    // `train` on a config file that is not there: the CLI's error → the model crate's I/O error
+    // naming the file → the OS error. The oracle is what the OS says for that same read.
+    let missing = dir.path().join("missing.toml");
+    let os = std::fs::read(&missing).unwrap_err().to_string();
+    let out = bin()
+        .args(["train", "--config"])
+        .arg(&missing)
+        .arg("--data")
+        .arg(dir.path())
+        .arg("--out")
+        .arg(dir.path().join("run"))
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("missing.toml"), "names the file: {err}");
+    assert_eq!(
+        err.matches(os.as_str()).count(),
+        1,
+        "the OS error once:\n{err}"
+    );
+    assert_each_cause_once(&err);
+
+    // `inspect` on an AEDAT4 file whose IOHeader carries the identifier IOHE but a root offset
+    // far past its 16 bytes: the reader's error names file and offset, the flatbuffers
+    // verifier's finding is its cause, printed once.
+    let p = dir.path().join("bad-header.aedat4");
+    let mut bytes = b"#!AER-DAT4.0\r\n".to_vec();
+    bytes.extend_from_slice(&16i32.to_le_bytes());
+    bytes.extend_from_slice(&[0xFF; 4]);
+    bytes.extend_from_slice(b"IOHE");
+    bytes.extend_from_slice(&[0xFF; 8]);
+    std::fs::write(&p, &bytes).unwrap();
+    let out = bin()
+        .arg("inspect")
+        .arg(&p)
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad-header.aedat4") && err.contains("flatbuffer"),
+        "{err}"
+    );
+    assert_each_cause_once(&err);
+}
+
 #[test]
 fn tiny_experiment_runs_end_to_end_resumes_and_survives_sigkill() {
     let dir = tempfile::tempdir().unwrap();

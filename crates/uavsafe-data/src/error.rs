@@ -10,7 +10,7 @@ use uavsafe_sensors::ti_uart::UartError;
 #[derive(Debug, thiserror::Error)]
 pub enum DataError {
     /// An operating-system I/O error on `path`.
-    #[error("{path}: {source}")]
+    #[error("{path}: I/O error")]
     Io {
         /// The file or folder.
         path: PathBuf,
@@ -64,7 +64,7 @@ pub enum DataError {
     #[error(transparent)]
     Fs(#[from] uavsafe_fs::FsError),
     /// Writing or encoding an image failed.
-    #[error("{path}: image: {source}")]
+    #[error("{path}: cannot encode or write the image")]
     Image {
         /// The output file.
         path: PathBuf,

@@ -121,7 +121,14 @@ pub fn bench_infer(
         Ok(mut ort) => out
             .engines
             .push(time_engine(&mut ort, &input, warmup, iters)?),
-        Err(e) => out.skipped.push(("onnxruntime".into(), e.to_string())),
+        // The reason with its causes: a DeployError returns them from source(), not in its text.
+        Err(e) => out.skipped.push((
+            "onnxruntime".into(),
+            std::iter::successors(Some(&e as &dyn std::error::Error), |e| e.source())
+                .map(|e| e.to_string())
+                .collect::<Vec<_>>()
+                .join(": "),
+        )),
     }
     std::fs::remove_file(&onnx).ok();
     Ok(out)

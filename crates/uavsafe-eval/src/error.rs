@@ -88,7 +88,7 @@ pub enum EvalError {
     #[error(transparent)]
     Fs(#[from] uavsafe_fs::FsError),
     /// Reading or writing a file failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: I/O error")]
     Io {
         /// The file or folder.
         path: PathBuf,
@@ -97,7 +97,7 @@ pub enum EvalError {
         source: std::io::Error,
     },
     /// results.json could not be encoded or decoded.
-    #[error("{path}: {source}")]
+    #[error("{path}: cannot encode or decode the results (JSON)")]
     Json {
         /// The file.
         path: PathBuf,

@@ -9,7 +9,7 @@ pub enum ExperimentError {
     #[error("experiment plan: {0}")]
     Plan(String),
     /// Reading or writing a file.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: I/O error", path.display())]
     Io {
         /// The file.
         path: PathBuf,
@@ -25,19 +25,19 @@ pub enum ExperimentError {
         message: String,
     },
     /// Simulation failed.
-    #[error("simulation: {0}")]
+    #[error(transparent)]
     Sim(#[from] uavsafe_sim::SimError),
     /// An atomic write failed (it names the path).
     #[error(transparent)]
     Fs(#[from] uavsafe_fs::FsError),
     /// Data loading or preprocessing failed.
-    #[error("data: {0}")]
+    #[error(transparent)]
     Data(#[from] uavsafe_data::DataError),
     /// Training or inference failed.
-    #[error("model: {0}")]
+    #[error(transparent)]
     Nn(#[from] uavsafe_nn::NnError),
     /// Metrics or report failed.
-    #[error("evaluation: {0}")]
+    #[error(transparent)]
     Eval(#[from] uavsafe_eval::EvalError),
     /// The user stopped the run (it resumes where it stopped).
     #[error("stopped; run the same command again to resume")]

@@ -583,13 +583,13 @@ mod tests {
         })
         .unwrap();
         assert_eq!(fs::read(&p).unwrap(), b"png");
-        // A writer that writes nothing is an error naming the path.
-        let e = write_atomic_with::<FsError>(&d.path().join("none.gif"), |_| Ok(()))
-            .unwrap_err()
-            .to_string();
+        // A writer that writes nothing is an error naming the path; its source() says why.
+        let e = write_atomic_with::<FsError>(&d.path().join("none.gif"), |_| Ok(())).unwrap_err();
+        let cause = std::error::Error::source(&e).map(|c| c.to_string());
+        assert!(e.to_string().contains("none.gif"), "{e}");
         assert!(
-            e.contains("none.gif") && e.contains("did not create"),
-            "{e}"
+            cause.as_ref().is_some_and(|c| c.contains("did not create")),
+            "{cause:?}"
         );
     }
 

@@ -25,7 +25,7 @@ pub enum LiveError {
     #[error(transparent)]
     Fs(#[from] uavsafe_fs::FsError),
     /// Writing an output file.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: cannot write", path.display())]
     Io {
         /// The file.
         path: PathBuf,

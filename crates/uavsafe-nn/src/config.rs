@@ -268,9 +268,14 @@ mod tests {
             "[model]\nheight = 64\nwidth = 80\nbatch = 3\n",
             Path::new("bad.toml"),
         )
-        .unwrap_err()
-        .to_string();
-        assert!(err.contains("bad.toml") && err.contains("line 4"), "{err}");
+        .unwrap_err();
+        // The file is in the message, the line in its cause (the parser's error, from source()).
+        let cause = std::error::Error::source(&err).map(|c| c.to_string());
+        assert!(err.to_string().contains("bad.toml"), "{err}");
+        assert!(
+            cause.as_ref().is_some_and(|c| c.contains("line 4")),
+            "{cause:?}"
+        );
         let err = TrainConfig::from_toml(
             "batch_size = 0\n[model]\nheight = 64\nwidth = 80\n",
             Path::new("z.toml"),

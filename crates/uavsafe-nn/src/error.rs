@@ -9,7 +9,7 @@ pub enum NnError {
     #[error("invalid config: {0}")]
     Config(String),
     /// A TOML config file could not be parsed.
-    #[error("{path}: {source}")]
+    #[error("{path}: not a valid training config")]
     ConfigParse {
         /// The file.
         path: PathBuf,
@@ -17,7 +17,7 @@ pub enum NnError {
         source: toml::de::Error,
     },
     /// A file could not be read, written or renamed.
-    #[error("{path}: {source}")]
+    #[error("{path}: I/O error")]
     Io {
         /// The file.
         path: PathBuf,
@@ -28,7 +28,7 @@ pub enum NnError {
     #[error(transparent)]
     Fs(#[from] uavsafe_fs::FsError),
     /// A JSON file (checkpoint state) could not be parsed or written.
-    #[error("{path}: {source}")]
+    #[error("{path}: cannot encode or decode the checkpoint state (JSON)")]
     Json {
         /// The file.
         path: PathBuf,
@@ -52,7 +52,7 @@ pub enum NnError {
         message: String,
     },
     /// The sample source failed.
-    #[error("sample source, sample {index}: {source}")]
+    #[error("sample {index}: the sample source failed")]
     Source {
         /// Index of the sample in its source.
         index: usize,

@@ -137,12 +137,13 @@ fn checkpoint_records_the_run_and_refuses_to_overwrite() {
         .to_string();
     assert!(err.contains("already holds a run"), "{err}");
     std::fs::write(ckpt.join("state.json"), "{ not json").unwrap();
-    let err = resume(dir.path(), &data, None, &mut quiet)
-        .unwrap_err()
-        .to_string();
+    let err = resume(dir.path(), &data, None, &mut quiet).unwrap_err();
+    // The message names the file; the parser's error, its source(), names the line.
+    let cause = std::error::Error::source(&err).map(|c| c.to_string());
+    assert!(err.to_string().contains("state.json"), "{err}");
     assert!(
-        err.contains("state.json") && err.contains("line 1"),
-        "{err}"
+        cause.as_ref().is_some_and(|c| c.contains("line 1")),
+        "{cause:?}"
     );
 }
 

@@ -42,7 +42,7 @@ pub enum RadarError {
         expected: String,
     },
     /// An I/O error while reading a file.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: cannot read", path.display())]
     Io {
         /// The file.
         path: PathBuf,

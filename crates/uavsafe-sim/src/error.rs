@@ -6,7 +6,7 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
     /// Writing a recording failed (the data crate names the file and what was expected).
-    #[error("writing recording {name}: {source}")]
+    #[error("writing recording {name}")]
     Data {
         /// Recording name.
         name: String,
@@ -15,7 +15,7 @@ pub enum SimError {
         source: uavsafe_data::DataError,
     },
     /// The radar chain rejected its configuration or input.
-    #[error("radar chain in recording {name}: {source}")]
+    #[error("radar chain in recording {name}")]
     Radar {
         /// Recording name.
         name: String,
@@ -24,7 +24,7 @@ pub enum SimError {
         source: uavsafe_radar::RadarError,
     },
     /// A file-system operation failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: I/O error")]
     Io {
         /// The file or folder.
         path: PathBuf,

@@ -174,7 +174,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         engine_name,
         &opts,
         |t| {
-            let o = engine.infer(t, 1).map_err(|e| e.to_string())?;
+            // `{:#}`: the message with its causes, which the error keeps in source().
+            let o = engine
+                .infer(t, 1)
+                .map_err(|e| format!("{:#}", anyhow::Error::from(e)))?;
             match (o.boxes.first(), o.presence.first()) {
                 (Some(b), Some(p)) => Ok(Inference {
                     bbox: *b,

@@ -5,7 +5,7 @@
 #[derive(Debug, thiserror::Error)]
 pub enum AedatError {
     /// The underlying reader or writer failed.
-    #[error("{file}: I/O error at byte {offset}: {source}")]
+    #[error("{file}: I/O error at byte {offset}")]
     Io {
         /// File name.
         file: String,
@@ -25,7 +25,7 @@ pub enum AedatError {
         expected: String,
     },
     /// A flatbuffer (header, packet or file data table) does not pass the flatbuffers verifier.
-    #[error("{file}: the {what} flatbuffer at byte {offset} does not verify: {source}")]
+    #[error("{file}: the {what} flatbuffer at byte {offset} does not verify")]
     Flatbuffer {
         /// File name.
         file: String,
@@ -37,7 +37,7 @@ pub enum AedatError {
         source: Box<flatbuffers::InvalidFlatbuffer>,
     },
     /// A compressed packet does not decompress.
-    #[error("{file}: the packet at byte {offset} does not decompress as {compression}: {source}")]
+    #[error("{file}: the packet at byte {offset} does not decompress as {compression}")]
     Decompress {
         /// File name.
         file: String,

@@ -178,7 +178,7 @@ pub enum UartItem {
 #[derive(Debug, thiserror::Error)]
 pub enum UartError {
     /// Reading the stream failed.
-    #[error("{file}: I/O error at byte {offset}: {source}")]
+    #[error("{file}: I/O error at byte {offset}")]
     Io {
         /// File name.
         file: String,
