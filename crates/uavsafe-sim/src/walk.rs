@@ -800,7 +800,7 @@ mod tests {
                 let drone = DroneTrajectory::random(mode, &mut rng);
                 let view = CameraView::new(&drone, &world, Default::default(), Default::default());
                 let subject = Subject::varied(seed as u8 + 1, &mut rng);
-                let duration = 4.0 + 3.0 * seed as f64;
+                let duration = 5.0 + 3.0 * seed as f64;
                 let samples = plan(&subject, &world, &view, duration, &mut rng);
                 let (hidden, seen) = visibility_time(&samples, &subject, &view, duration);
                 assert!(
