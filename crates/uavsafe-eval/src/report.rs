@@ -3,7 +3,7 @@
 //! Peak F1 and AP of a run are those of its pooled curve (the test frames of all folds
 //! concatenated); [`Results::peak_f1`] aggregates them over seeds, [`Results::fold_peak_f1`] over
 //! every (seed, fold) pair. Intervals ([`Results::peak_f1_ci95`], [`Results::claims`]) come from
-//! the paired block bootstrap of [`crate::bootstrap`]; which comparisons are claims, and what the
+//! the paired block bootstrap of [`crate::bootstrap`](mod@crate::bootstrap); which comparisons are claims, and what the
 //! PR figures ([`Results::figures`]) show, is the caller's to say.
 
 use std::collections::BTreeMap;
