@@ -78,28 +78,7 @@ pub fn plot_panels(path: &Path, figure: &PanelFigure) -> Result<Labels, EvalErro
         (cols as u32) * 330 + 190,
         (rows as u32) * 260 + if font.is_some() { 40 } else { 0 },
     );
-    let svg = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    // Drawn into a temporary of the same extension (the bitmap backend picks the format by it),
-    // published when complete.
-    uavsafe_fs::write_atomic_with(path, |tmp| {
-        let result = if svg {
-            let root = SVGBackend::new(tmp, size).into_drawing_area();
-            draw(&root, figure, font)
-                .and_then(|()| root.present())
-                .map_err(|e| e.to_string())
-        } else {
-            let root = BitMapBackend::new(tmp, size).into_drawing_area();
-            draw(&root, figure, font)
-                .and_then(|()| root.present())
-                .map_err(|e| e.to_string())
-        };
-        result.map_err(|message| EvalError::Draw {
-            path: path.to_owned(),
-            message,
-        })
-    })?;
+    crate::plot::render_atomic(path, size, &PanelDrawing { figure, font })?;
     Ok(labels)
 }
 
@@ -112,6 +91,21 @@ pub fn plot_panels_png_svg(stem: &Path, figure: &PanelFigure) -> Result<Labels, 
 fn style(colour: usize, dashed: bool) -> (ShapeStyle, bool) {
     let (r, g, b) = CURVE_COLOURS[colour % CURVE_COLOURS.len()];
     (RGBColor(r, g, b).stroke_width(2), dashed)
+}
+
+/// A [`PanelFigure`] with the font its labels use, as [`plot_panels`] draws it.
+struct PanelDrawing<'a> {
+    figure: &'a PanelFigure,
+    font: Option<&'a str>,
+}
+
+impl crate::plot::Drawing for PanelDrawing<'_> {
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        draw(root, self.figure, self.font)
+    }
 }
 
 fn draw<DB: DrawingBackend>(

@@ -101,20 +101,49 @@ pub fn plot_pr_curves(
         Labels::Omitted
     };
     let text = (labels == Labels::Drawn).then_some(style.font_family.as_str());
+    render_atomic(
+        path,
+        style.size,
+        &PrFigure {
+            title,
+            curves,
+            font: text,
+        },
+    )?;
+    Ok(labels)
+}
+
+/// A figure that draws itself on any plotters backend: the SVG one and the bitmap one.
+pub(crate) trait Drawing {
+    /// Draws the whole figure on `root`.
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>;
+}
+
+/// Renders `figure` at `size` pixels into `path`, as SVG when its extension is `.svg`, else as the
+/// bitmap its extension names, drawn into a temporary of the same extension (the bitmap backend
+/// picks the format by it) and published when complete.
+pub(crate) fn render_atomic(
+    path: &Path,
+    size: (u32, u32),
+    figure: &impl Drawing,
+) -> Result<(), EvalError> {
     let svg = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    // Drawn into a temporary of the same extension (the bitmap backend picks the format by it),
-    // published when complete.
     uavsafe_fs::write_atomic_with(path, |tmp| {
         let result = if svg {
-            let root = SVGBackend::new(tmp, style.size).into_drawing_area();
-            draw_pr(&root, title, curves, text)
+            let root = SVGBackend::new(tmp, size).into_drawing_area();
+            figure
+                .draw_on(&root)
                 .and_then(|()| root.present())
                 .map_err(|e| e.to_string())
         } else {
-            let root = BitMapBackend::new(tmp, style.size).into_drawing_area();
-            draw_pr(&root, title, curves, text)
+            let root = BitMapBackend::new(tmp, size).into_drawing_area();
+            figure
+                .draw_on(&root)
                 .and_then(|()| root.present())
                 .map_err(|e| e.to_string())
         };
@@ -123,7 +152,32 @@ pub fn plot_pr_curves(
             message,
         })
     })?;
-    Ok(labels)
+    Ok(())
+}
+
+/// One PR plot, as [`plot_pr_curves`] draws it.
+struct PrFigure<'a> {
+    title: &'a str,
+    curves: &'a [PlotCurve<'a>],
+    font: Option<&'a str>,
+}
+
+impl Drawing for PrFigure<'_> {
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        draw_pr(root, self.title, self.curves, self.font)
+    }
+}
+
+impl Drawing for GridLayout<'_, '_> {
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        draw_grid(root, self)
+    }
 }
 
 /// Writes the plot twice, as `<stem>.png` and `<stem>.svg`.
@@ -380,9 +434,6 @@ pub fn plot_pr_grid(
         width,
         title_h + ph * rows as u32 + LEGEND_ROW_H * legend_rows + 8,
     );
-    let svg = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
     let layout = GridLayout {
         title,
         panels,
@@ -395,25 +446,7 @@ pub fn plot_pr_grid(
         per_row,
         entry_w,
     };
-    // Drawn into a temporary of the same extension (the bitmap backend picks the format by it),
-    // published when complete.
-    uavsafe_fs::write_atomic_with(path, |tmp| {
-        let result = if svg {
-            let root = SVGBackend::new(tmp, size).into_drawing_area();
-            draw_grid(&root, &layout)
-                .and_then(|()| root.present())
-                .map_err(|e| e.to_string())
-        } else {
-            let root = BitMapBackend::new(tmp, size).into_drawing_area();
-            draw_grid(&root, &layout)
-                .and_then(|()| root.present())
-                .map_err(|e| e.to_string())
-        };
-        result.map_err(|message| EvalError::Draw {
-            path: path.to_owned(),
-            message,
-        })
-    })?;
+    render_atomic(path, size, &layout)?;
     Ok(labels)
 }
 
