@@ -332,8 +332,10 @@ impl ExperimentPlan {
                 self.learning_rate
             ));
         }
-        if self.lr_schedule != LrSchedule::Constant {
-            d.push("The learning rate falls along half a cosine to 1 % of its start over each phase (the paper keeps it constant).".into());
+        match self.lr_schedule {
+            LrSchedule::Constant => {}
+            LrSchedule::Cosine => d.push("The learning rate falls along half a cosine to 1 % of its start over each phase (the paper keeps it constant).".into()),
+            LrSchedule::CosinePerStage => d.push("The learning rate falls along half a cosine to 1 % of its start over each stage of the modality-dropout curriculum, restarting at every stage (SAUL: each half of a phase; the paper keeps it constant).".into()),
         }
         if self.batch_size != 32 {
             d.push(format!(
@@ -533,6 +535,17 @@ impl ExperimentPlan {
         Ok(uavsafe_data::DatasetManifest { recordings })
     }
 
+    /// A plan from a TOML file (the layout of `OUT/plan.toml`), validated; errors name the file.
+    pub fn load(path: &std::path::Path) -> Result<Self, ExperimentError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ExperimentError::io(path, e))?;
+        let plan: ExperimentPlan = toml::from_str(&text).map_err(|e| ExperimentError::Format {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        plan.validate()?;
+        Ok(plan)
+    }
+
     /// A preset by name: `tiny`, `quick`, `study` or `paper`.
     pub fn preset(name: &str) -> Result<Self, ExperimentError> {
         match name {
@@ -596,17 +609,22 @@ impl ExperimentPlan {
     ///   walk out of view and back (a person cut by the image edge) is half of what is seen. Three
     ///   challenging fly acquisitions are the test set (one per test background, so a claim's
     ///   interval rests on three acquisitions, not one), three more are validation.
-    /// - 12 box + 2 presence epochs over every 4th frame (another quarter the next epoch), with
-    ///   augmentation that keeps the channels aligned ([`ExperimentPlan::cpu_augment`]). On the
-    ///   validation acquisitions the share of person frames boxed at IoU ≥ 0.5 was still rising
-    ///   at the end: 0.67 after 8 box epochs, 0.78 after 12 (SAUL, seed 0); training loss and
-    ///   validation loss stayed equal, so more steps, not more regularisation, is what buys
-    ///   accuracy, and the budget goes to epochs rather than to a third seed (the `study` preset
-    ///   has three).
+    /// - 16 box + 4 presence epochs over every 4th frame (another quarter the next epoch), with
+    ///   augmentation that keeps the channels aligned ([`ExperimentPlan::cpu_augment`]). The
+    ///   models trained with modality dropout learn slowest: on the validation acquisitions
+    ///   (seed 0) SAUL boxed 0.31 of the person frames at IoU ≥ 0.5 after 12 + 2 epochs and 0.40
+    ///   after 24 + 6, its validation peak F1 rising from 0.36 to 0.47 (BlackIn 0.29 to 0.49),
+    ///   while RGB-only was at 0.55 and 0.64 already after 12 + 2. 16 + 4 is what the 30-minute
+    ///   budget holds with two seeds.
+    /// - The learning rate restarts its half cosine at every curriculum stage
+    ///   ([`LrSchedule::CosinePerStage`]): SAUL's second stage, the first to show the network RGB
+    ///   on nine frames in ten, then starts on full steps. At 18 + 4 epochs (seed 0) it gave a
+    ///   validation peak F1 of 0.39 against 0.35 for one cosine over the phase: a small
+    ///   difference on 180 frames, in its favour.
     /// - Batch 16 instead of the paper's 32: on a CPU a sample costs the same at batch 16 and 32,
     ///   so the smaller batch gives twice the Adam steps for the same time (batch 8 was no better
     ///   on validation).
-    /// - Adam lr 1e-3 along half a cosine (2e-3 trained worse on validation), input downscale 4
+    /// - Adam lr 1e-3 (2e-3 trained worse on validation), input downscale 4
     ///   (6×65×86: 16× fewer pixels than the paper's 6×260×346).
     /// - 2 seeds, 5 models, 7 sensor combinations and the 3 test conditions of
     ///   [`TestCondition::standard`].
@@ -619,8 +637,8 @@ impl ExperimentPlan {
                 seed: 1,
             },
             downscale: 4,
-            epochs_box: 12,
-            epochs_presence: 2,
+            epochs_box: 16,
+            epochs_presence: 4,
             batch_size: 16,
             learning_rate: 1e-3,
             seeds: vec![0, 1],
@@ -629,7 +647,7 @@ impl ExperimentPlan {
             validation: 3,
             frame_stride: 4,
             augment: Self::cpu_augment(),
-            lr_schedule: LrSchedule::Cosine,
+            lr_schedule: LrSchedule::CosinePerStage,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
             conditions: TestCondition::standard(),
@@ -751,6 +769,28 @@ mod tests {
         assert_eq!(e.input, (260, 346));
         // 75 runs × 29 recordings × 600 frames × 300 epochs.
         assert_eq!(e.sample_epochs.0, 75.0 * 29.0 * 600.0 * 300.0);
+    }
+
+    #[test]
+    fn a_plan_file_loads_as_written_and_a_bad_one_names_its_file() {
+        let dir = std::env::temp_dir().join(format!("uavsafe-plan-load-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut plan = ExperimentPlan::quick();
+        plan.epochs_presence = 7;
+        plan.models = vec![ModelKind::Saul];
+        let good = dir.join("plan.toml");
+        std::fs::write(&good, toml::to_string_pretty(&plan).unwrap()).unwrap();
+        assert_eq!(ExperimentPlan::load(&good).unwrap(), plan);
+
+        let bad = dir.join("bad.toml");
+        std::fs::write(&bad, "preset = \"quick\"\nepochs_box = \"twelve\"\n").unwrap();
+        let e = ExperimentPlan::load(&bad).unwrap_err().to_string();
+        assert!(e.contains("bad.toml"), "{e}");
+        plan.models.clear();
+        std::fs::write(&bad, toml::to_string_pretty(&plan).unwrap()).unwrap();
+        let e = ExperimentPlan::load(&bad).unwrap_err().to_string();
+        assert!(e.contains("one model"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

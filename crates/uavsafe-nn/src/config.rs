@@ -44,20 +44,49 @@ pub enum LrSchedule {
     /// Hutter 2017, without restarts): a short schedule ends on small steps instead of stopping
     /// mid-stride.
     Cosine,
+    /// The same half cosine over each stage of the phase's modality-dropout curriculum, from
+    /// `learning_rate` again at the start of every stage (a warm restart, Loshchilov & Hutter
+    /// 2017): a curriculum's later stage, which shows the network inputs the earlier one hid,
+    /// starts on full steps instead of the tail of a decayed schedule. Without stages it is
+    /// [`LrSchedule::Cosine`].
+    CosinePerStage,
 }
 
 impl LrSchedule {
-    /// The rate at `progress` (fraction of the phase done) for base rate `lr`.
-    pub fn at(self, lr: f64, progress: f64) -> f64 {
+    /// The rate at `progress` (fraction of the phase done) for base rate `lr`; `stages` are the
+    /// phase's curriculum stages as (from, to) fractions, used by [`LrSchedule::CosinePerStage`].
+    pub fn at(self, lr: f64, progress: f64, stages: &[(f32, f32)]) -> f64 {
+        let x = progress.clamp(0.0, 1.0);
         match self {
             LrSchedule::Constant => lr,
-            LrSchedule::Cosine => {
-                let floor = 0.01 * lr;
-                let x = progress.clamp(0.0, 1.0);
-                floor + (lr - floor) * 0.5 * (1.0 + (std::f64::consts::PI * x).cos())
+            LrSchedule::Cosine => half_cosine(lr, x),
+            LrSchedule::CosinePerStage => {
+                // Stage boundaries cut the phase into segments (gaps between stages count as
+                // segments of their own), each with its own half cosine.
+                let mut cuts: Vec<f64> = vec![0.0, 1.0];
+                for &(a, b) in stages {
+                    cuts.extend([a as f64, b as f64]);
+                }
+                cuts.retain(|c| (0.0..=1.0).contains(c));
+                cuts.sort_by(f64::total_cmp);
+                cuts.dedup();
+                // Compared in f32, the precision of the stage bounds and of the curriculum's
+                // own look-up, so that the rate restarts on the step the stage starts.
+                let xf = x as f32;
+                let k = cuts
+                    .partition_point(|&c| c as f32 <= xf)
+                    .clamp(1, cuts.len() - 1);
+                let (a, b) = (cuts[k - 1], cuts[k]);
+                half_cosine(lr, ((x - a) / (b - a)).clamp(0.0, 1.0))
             }
         }
     }
+}
+
+/// Half a cosine from `lr` at `x` = 0 down to 1 % of it at `x` = 1.
+fn half_cosine(lr: f64, x: f64) -> f64 {
+    let floor = 0.01 * lr;
+    floor + (lr - floor) * 0.5 * (1.0 + (std::f64::consts::PI * x).cos())
 }
 
 /// A training run.
@@ -228,14 +257,37 @@ mod tests {
     #[test]
     fn cosine_schedule_starts_at_the_rate_and_ends_at_one_percent() {
         let lr = 1e-3;
-        assert_eq!(LrSchedule::Constant.at(lr, 0.7), lr);
+        assert_eq!(LrSchedule::Constant.at(lr, 0.7, &[]), lr);
         let c = LrSchedule::Cosine;
-        assert!((c.at(lr, 0.0) - lr).abs() < 1e-15);
-        assert!((c.at(lr, 1.0) - 0.01 * lr).abs() < 1e-15);
+        assert!((c.at(lr, 0.0, &[]) - lr).abs() < 1e-15);
+        assert!((c.at(lr, 1.0, &[]) - 0.01 * lr).abs() < 1e-15);
         // Half way down the cosine: the mean of the two ends.
-        assert!((c.at(lr, 0.5) - 0.505 * lr).abs() < 1e-12);
-        let steps: Vec<f64> = (0..=10).map(|k| c.at(lr, k as f64 / 10.0)).collect();
+        assert!((c.at(lr, 0.5, &[]) - 0.505 * lr).abs() < 1e-12);
+        let steps: Vec<f64> = (0..=10).map(|k| c.at(lr, k as f64 / 10.0, &[])).collect();
         assert!(steps.windows(2).all(|w| w[1] < w[0]));
+    }
+
+    #[test]
+    fn cosine_per_stage_restarts_at_every_stage() {
+        let lr = 1e-3;
+        let c = LrSchedule::CosinePerStage;
+        let halves = [(0.0, 0.5), (0.5, 1.0)];
+        // Each half is a whole cosine of its own: full at its start, the midpoint value half way,
+        // 1 % at its end.
+        assert!((c.at(lr, 0.0, &halves) - lr).abs() < 1e-15);
+        assert!((c.at(lr, 0.25, &halves) - 0.505 * lr).abs() < 1e-12);
+        assert!((c.at(lr, 0.5, &halves) - lr).abs() < 1e-15);
+        assert!((c.at(lr, 0.75, &halves) - 0.505 * lr).abs() < 1e-12);
+        assert!((c.at(lr, 1.0, &halves) - 0.01 * lr).abs() < 1e-15);
+        assert!(c.at(lr, 0.499, &halves) < 0.02 * lr);
+        // Without stages, or with one stage over the phase, it is the plain cosine.
+        for x in [0.0, 0.3, 0.5, 0.9, 1.0] {
+            let plain = LrSchedule::Cosine.at(lr, x, &[]);
+            assert!((c.at(lr, x, &[]) - plain).abs() < 1e-15);
+            assert!((c.at(lr, x, &[(0.0, 1.0)]) - plain).abs() < 1e-15);
+        }
+        // A gap between stages is a segment of its own.
+        assert!((c.at(lr, 0.6, &[(0.0, 0.6), (0.8, 1.0)]) - lr).abs() < 1e-15);
     }
 
     #[test]

@@ -366,6 +366,7 @@ impl<S: SampleSource> Run<'_, S> {
             let mut optim = resumed.take().unwrap_or_else(|| optimizer(cfg));
             let epochs = cfg.epochs(phase);
             let schedule = cfg.curriculum.schedule(phase == Phase::Presence);
+            let stages: Vec<(f32, f32)> = schedule.stages.iter().map(|s| (s.from, s.to)).collect();
             for epoch in start_epoch..epochs {
                 let mut order = self.indices(phase, epoch)?;
                 if order.is_empty() {
@@ -385,7 +386,7 @@ impl<S: SampleSource> Run<'_, S> {
                     // Stages are fractions of the phase's steps (a 1-epoch phase has both).
                     let done = (epoch as f64 + b as f64 / batches as f64) / epochs as f64;
                     let p = schedule.probabilities(done as f32);
-                    let lr = cfg.lr_schedule.at(cfg.learning_rate, done);
+                    let lr = cfg.lr_schedule.at(cfg.learning_rate, done, &stages);
                     let mut samples = self.load(self.train, chunk)?;
                     cfg.augment.apply(&mut samples, &mut aug_rng);
                     let mut buf = stack(&samples);

@@ -16,6 +16,10 @@ pub struct Args {
     /// `paper` (full protocol: full resolution, 300 + 40 epochs, 5 folds; for a GPU) or `tiny` (CI).
     #[arg(long, default_value = "quick")]
     pub preset: String,
+    /// A plan file (TOML, the layout of the `plan.toml` every experiment folder starts with) to
+    /// run instead of a preset: copy one, change the recipe, run it into a new --out.
+    #[arg(long, conflicts_with = "preset")]
+    pub plan: Option<PathBuf>,
     /// Output folder; running the same command again resumes an interrupted experiment.
     #[arg(long, required_unless_present = "dry_run")]
     pub out: Option<PathBuf>,
@@ -47,7 +51,10 @@ pub struct Args {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let mut plan = ExperimentPlan::preset(&args.preset)?;
+    let mut plan = match &args.plan {
+        Some(path) => ExperimentPlan::load(path)?,
+        None => ExperimentPlan::preset(&args.preset)?,
+    };
     if let Some(seeds) = args.seeds {
         anyhow::ensure!(!seeds.is_empty(), "--seeds needs at least one seed");
         plan.seeds = seeds;
