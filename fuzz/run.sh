@@ -2,7 +2,7 @@
 # Runs every fuzz target (or those named) for SECONDS each: `bash fuzz/run.sh [SECONDS] [TARGET...]`.
 # Installs the nightly toolchain and cargo-fuzz when missing (or prints "skipped: ..." and exits 0
 # when it cannot), builds the targets in their own target dir, seeds fuzz/corpus/ from the
-# generator (crates/uavsafe-deploy/examples/fuzz_corpus.rs) on first use, and prints one line per
+# generator (crates/uavsafe-cli/examples/fuzz_corpus.rs) on first use, and prints one line per
 # target: executions, exec/s, peak RSS, crashes. A crash (panic, timeout, out of memory) leaves its
 # input in fuzz/artifacts/TARGET/ and makes the script exit 1.
 set -uo pipefail
@@ -56,7 +56,7 @@ TARGETS=("$@")
 
 if [ ! -d fuzz/corpus ] || [ -z "$(ls -A fuzz/corpus 2>/dev/null)" ]; then
   echo "fuzz: writing the seed corpus into fuzz/corpus"
-  CARGO_TARGET_DIR="$WORKSPACE_TARGET" nice -n 10 cargo run --release -q -p uavsafe-deploy \
+  CARGO_TARGET_DIR="$WORKSPACE_TARGET" nice -n 10 cargo run --release -q -p uavsafe-cli \
     --example fuzz_corpus -- fuzz/corpus || echo "fuzz: the corpus generator failed; seeds of fuzz/seeds only"
 fi
 

@@ -19,9 +19,11 @@ pub enum DeployError {
     /// The calibration dataset could not be read.
     #[error(transparent)]
     Data(#[from] uavsafe_data::DataError),
-    /// The dataset's calibration could not be found or estimated.
+    /// The test or calibration dataset could not be opened at the model's input size, or the
+    /// prediction loop failed (other than in data, nn, eval or an engine, which keep their own
+    /// variants).
     #[error(transparent)]
-    Experiment(#[from] uavsafe_experiment::ExperimentError),
+    Pipeline(uavsafe_pipeline::PipelineError),
     /// An atomic write failed (it names the path).
     #[error(transparent)]
     Fs(#[from] uavsafe_fs::FsError),
@@ -54,6 +56,24 @@ pub enum DeployError {
     /// Quantisation failed.
     #[error("int8: {0}")]
     Quantize(String),
+}
+
+impl From<uavsafe_pipeline::PipelineError> for DeployError {
+    /// The errors the pipeline wraps come back as this enum's variants for them; an engine's
+    /// own error, passed through the pipeline's prediction loop, comes back unchanged.
+    fn from(e: uavsafe_pipeline::PipelineError) -> Self {
+        use uavsafe_pipeline::PipelineError as P;
+        match e {
+            P::Data(e) => DeployError::Data(e),
+            P::Nn(e) => DeployError::Nn(e),
+            P::Eval(e) => DeployError::Eval(e),
+            P::Predictor(e) => match e.downcast::<DeployError>() {
+                Ok(e) => *e,
+                Err(e) => DeployError::Pipeline(P::Predictor(e)),
+            },
+            e => DeployError::Pipeline(e),
+        }
+    }
 }
 
 impl DeployError {

@@ -24,7 +24,7 @@ use tract_onnx::prelude::*;
 
 use crate::error::DeployError;
 use crate::onnx_io::{input_shape, read_model, write_model};
-use uavsafe_experiment::open_test_dataset;
+use uavsafe_pipeline::open_test_dataset;
 
 /// How activation ranges are taken from the calibration outputs.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -39,9 +39,26 @@ pub enum ExperimentError {
     /// Metrics or report failed.
     #[error(transparent)]
     Eval(#[from] uavsafe_eval::EvalError),
+    /// Opening the test data or predicting on it failed (other than in data, nn or eval, which
+    /// keep their own variants above).
+    #[error(transparent)]
+    Pipeline(uavsafe_pipeline::PipelineError),
     /// The user stopped the run (it resumes where it stopped).
     #[error("stopped; run the same command again to resume")]
     Stopped,
+}
+
+impl From<uavsafe_pipeline::PipelineError> for ExperimentError {
+    /// The data, model and metrics errors the pipeline wraps keep this enum's variants for them.
+    fn from(e: uavsafe_pipeline::PipelineError) -> Self {
+        use uavsafe_pipeline::PipelineError as P;
+        match e {
+            P::Data(e) => ExperimentError::Data(e),
+            P::Nn(e) => ExperimentError::Nn(e),
+            P::Eval(e) => ExperimentError::Eval(e),
+            e => ExperimentError::Pipeline(e),
+        }
+    }
 }
 
 impl ExperimentError {

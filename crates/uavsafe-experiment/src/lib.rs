@@ -3,7 +3,9 @@
 //!
 //! - [`plan`]: presets (`tiny`, `quick`, `study`, `paper`) and the five compared models.
 //! - [`learning`]: learning curves from every run's `losses.csv`.
-//! - [`sensor_set`]: test-time sensor ablations (which modalities are zeroed).
+//! - [`sensor_set`]: test-time sensor ablations (which modalities are zeroed), from
+//!   uavsafe-pipeline.
+//! - [`evaluate`]: `uavsafe eval` of one model, from uavsafe-pipeline.
 //! - [`source`]: the data crate's dataset as the training crate's sample source.
 //! - [`runner`]: the resumable experiment itself.
 //! - [`claims`]: the paper's comparisons, judged by a paired block bootstrap.
@@ -15,13 +17,15 @@ pub mod evaluate;
 pub mod learning;
 pub mod plan;
 pub mod runner;
-pub mod sensor_set;
 pub mod source;
 pub mod timing;
+
+/// The sensor-set vocabulary, shared with deploy and the CLI (it lives in uavsafe-pipeline).
+pub use uavsafe_pipeline::sensor_set;
 
 pub use error::ExperimentError;
 pub use evaluate::{ModelEvaluation, evaluate_model, open_test_dataset, summarize};
 pub use plan::{ExperimentPlan, FoldPlan, ModelKind, PlanEstimate, SimPlan, TestCondition};
 pub use runner::{Context, Event, run};
-pub use sensor_set::SensorSet;
 pub use source::DatasetSource;
+pub use uavsafe_pipeline::SensorSet;

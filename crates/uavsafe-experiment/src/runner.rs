@@ -39,7 +39,7 @@ use uavsafe_eval::report::SampleFrame;
 use uavsafe_eval::{FoldData, Results, RunResult};
 use uavsafe_fs::write_atomic;
 use uavsafe_nn::{
-    BackendConfig, ModelConfig, Progress, SqueezeNetVersion, TrainConfig, TrainSample, checkpoint,
+    BackendConfig, ModelConfig, Progress, SqueezeNetVersion, TrainConfig, checkpoint,
 };
 
 use rayon::prelude::*;
@@ -289,10 +289,10 @@ pub fn run(
         for (r, (model_path, _)) in pending.iter().zip(&trained) {
             let clock = Clock::start();
             let device = ctx.backend.device()?;
-            let net = uavsafe_nn::load_model(model_path, &device)?;
-            let mut predictions = predict_sets(&net, &d.test, &ctx.plan.sensor_sets)?;
+            let mut net = uavsafe_nn::load_model(model_path, &device)?;
+            let mut predictions = predict_sets(&mut net, &d.test, &ctx.plan.sensor_sets)?;
             for (key, test) in &d.conditions {
-                let p = predict_sets(&net, test, &[SensorSet::All])?;
+                let p = predict_sets(&mut net, test, &[SensorSet::All])?;
                 let predictions_all = p.sensors.into_values().next().unwrap_or_default();
                 predictions.conditions.insert(
                     key.clone(),
@@ -571,41 +571,16 @@ fn ensure_data(
 
 /// DATA/calibration.toml, else OUT/calibration.toml, else a homography estimated from
 /// DATA/calibration/ into OUT/calibration.toml, else none (the radar channel stays zero, with a
-/// note in the report).
+/// note in the report): [`uavsafe_pipeline::ensure_calibration`], its notes as [`Event::Stage`].
 pub fn ensure_calibration(
     data: &Path,
     out: &Path,
     on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
 ) -> Result<Option<Calibration>, ExperimentError> {
-    let given = data.join("calibration.toml");
-    if given.exists() {
-        return Ok(Some(Calibration::load(&given)?));
-    }
-    let ours = out.join("calibration.toml");
-    if ours.exists() {
-        match Calibration::load(&ours) {
-            Ok(c) => return Ok(Some(c)),
-            // Estimated by an earlier run of this folder: estimated again below.
-            Err(e) if data.join("calibration").exists() => {
-                let _ = on_event(Event::Stage(format!("{e}; estimating it again")));
-            }
-            Err(e) => return Err(e.into()),
-        }
-    }
-    let rec = data.join("calibration");
-    if !rec.exists() {
-        return Ok(None);
-    }
-    let _ = on_event(Event::Stage(format!(
-        "estimating the radar homography from {}",
-        rec.display()
-    )));
-    let (cal, warnings) = uavsafe_data::calibration::calibrate_from_recording(&rec, true)?;
-    for w in warnings {
-        let _ = on_event(Event::Stage(format!("calibration: {w}")));
-    }
-    cal.save(&out.join("calibration.toml"))?;
-    Ok(Some(cal))
+    let mut note = |line: String| {
+        let _ = on_event(Event::Stage(line));
+    };
+    Ok(uavsafe_pipeline::ensure_calibration(data, out, &mut note)?)
 }
 
 fn train_config(
@@ -801,74 +776,20 @@ fn train_or_resume(
     report.model_dir.ok_or(ExperimentError::Stopped)
 }
 
-/// Test predictions of the model in `model_dir` under every sensor set.
-pub(crate) fn predict_all(
-    model_dir: &Path,
-    backend: &BackendConfig,
-    test: &FrameDataset,
-    sets: &[SensorSet],
-) -> Result<RunPredictions, ExperimentError> {
-    let device = backend.device()?;
-    let model = uavsafe_nn::load_model(model_dir, &device)?;
-    predict_sets(&model, test, sets)
-}
-
-/// Predictions of `model` on every frame of `test` under every sensor set (no conditions).
+/// Predictions of `model` on every frame of `test` under every sensor set (no conditions), by
+/// the one prediction loop ([`uavsafe_pipeline::predict_dataset`]).
 fn predict_sets(
-    model: &uavsafe_nn::Model,
+    model: &mut uavsafe_nn::Model,
     test: &FrameDataset,
     sets: &[SensorSet],
 ) -> Result<RunPredictions, ExperimentError> {
-    let mut out = RunPredictions {
-        truths: Vec::with_capacity(test.len()),
-        frames: Vec::with_capacity(test.len()),
-        sensors: sets
-            .iter()
-            .map(|s| (s.key().to_string(), Vec::new()))
-            .collect(),
+    let p = uavsafe_pipeline::predict_dataset(model, test, sets)?;
+    Ok(RunPredictions {
+        truths: p.truths,
+        frames: p.frames,
+        sensors: p.sensors,
         conditions: BTreeMap::new(),
-    };
-    const BATCH: usize = 32;
-    let mut start = 0;
-    while start < test.len() {
-        let end = (start + BATCH).min(test.len());
-        let mut base: Vec<TrainSample> = Vec::with_capacity(end - start);
-        for i in start..end {
-            let s = test.get(i)?;
-            out.frames.push((s.recording, s.frame));
-            base.push(TrainSample {
-                tensor: s.tensor,
-                height: s.height,
-                width: s.width,
-                present: s.present,
-                bbox: s.bbox,
-            });
-        }
-        for s in &base {
-            out.truths.push(uavsafe_eval::Truth {
-                present: s.present,
-                bbox: s.bbox,
-            });
-        }
-        for &set in sets {
-            let batch: Vec<TrainSample> = base
-                .iter()
-                .map(|s| {
-                    let mut s = s.clone();
-                    set.apply(&mut s.tensor, s.height * s.width);
-                    s
-                })
-                .collect();
-            let preds = uavsafe_nn::predict(model, &batch)?;
-            let dst = out.sensors.get_mut(set.key()).expect("inserted above");
-            dst.extend(preds.into_iter().map(|p| uavsafe_eval::Prediction {
-                score: p.presence,
-                bbox: p.bbox,
-            }));
-        }
-        start = end;
-    }
-    Ok(out)
+    })
 }
 
 fn read_predictions(path: &Path) -> Result<RunPredictions, ExperimentError> {

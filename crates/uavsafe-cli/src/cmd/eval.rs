@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use uavsafe_experiment::SensorSet;
+use uavsafe_pipeline::SensorSet;
 
 /// Arguments of `uavsafe eval`.
 #[derive(clap::Args)]
@@ -59,7 +59,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .scratch
                 .clone()
                 .unwrap_or_else(|| model.join("eval-cache"));
-            uavsafe_experiment::evaluate_model(
+            uavsafe_pipeline::evaluate_model(
                 model,
                 &args.data,
                 args.recordings.as_deref(),

@@ -1,7 +1,6 @@
 //! `uavsafe preview`: what the network sees for one frame (PNG) or a frame range (animated GIF):
 //! RGB with the label box, DVS positive, DVS negative, radar columns over the image.
 
-use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
@@ -57,8 +56,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => {
             let parent = args.recording.parent().unwrap_or(Path::new("."));
             let scratch = std::env::temp_dir().join("uavsafe-preview");
-            let mut quiet = |_: uavsafe_experiment::Event<'_>| ControlFlow::Continue(());
-            uavsafe_experiment::runner::ensure_calibration(parent, &scratch, &mut quiet)?
+            uavsafe_pipeline::ensure_calibration(parent, &scratch, &mut |_| {})?
         }
     };
     if calibration.is_none() {

@@ -110,9 +110,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 config.model.width
             )
         })?;
-    let mut quiet = |_: uavsafe_experiment::Event<'_>| ControlFlow::Continue(());
-    let calibration =
-        uavsafe_experiment::runner::ensure_calibration(&args.data, &args.out, &mut quiet)?;
+    let calibration = uavsafe_pipeline::ensure_calibration(&args.data, &args.out, &mut |_| {})?;
     if calibration.is_none() {
         eprintln!(
             "warning: no calibration.toml or calibration/ recording in the dataset: the radar channel is zero"

@@ -4,6 +4,7 @@
 
 mod burn_engine;
 mod ort_engine;
+mod predictor;
 mod tract_engine;
 
 use std::path::Path;

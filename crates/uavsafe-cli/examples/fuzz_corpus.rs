@@ -2,10 +2,10 @@
 //! files of `../shared/data` and a short simulated recording, each seed cut to at most
 //! `--max-bytes`: small, valid inputs from which libFuzzer's mutations reach deep into each parser.
 //!
-//! `cargo run --release -p uavsafe-deploy --example fuzz_corpus -- OUT [--shared DIR] [--max-bytes N]`
+//! `cargo run --release -p uavsafe-cli --example fuzz_corpus -- OUT [--shared DIR] [--max-bytes N]`
 //!
-//! It lives in this crate because it needs every parser's writer side: the simulator, the AEDAT
-//! and TI UART writers, and tract's ONNX protobuf types.
+//! It lives in this crate, the top of the workspace, because it needs every parser's writer side:
+//! the simulator, the AEDAT and TI UART writers, and tract's ONNX protobuf types.
 
 use std::error::Error;
 use std::io::Cursor;

@@ -1,17 +1,16 @@
 //! `uavsafe eval --onnx` path: an exported model scored on a simulated recording through tract
 //! gives the same PR summary as the same weights through burn; calibration frames come out of
-//! the same dataset at the model's input size.
+//! the same dataset at the model's input size. (Here, not in uavsafe-deploy, because it simulates
+//! its data and deploy does not depend on the simulator.)
 
-mod common;
-
-use burn::tensor::Device;
 use uavsafe_deploy::engine::{BurnEngine, TractEngine};
 use uavsafe_deploy::evaluate::evaluate_engine;
 use uavsafe_deploy::export::export_model;
 use uavsafe_deploy::onnx_io::write_model;
 use uavsafe_deploy::quantize::calibration_frames;
-use uavsafe_experiment::SensorSet;
+use uavsafe_nn::burn::tensor::Device;
 use uavsafe_nn::{ModelConfig, Variant};
+use uavsafe_pipeline::SensorSet;
 
 #[test]
 fn onnx_in_tract_scores_like_burn_on_a_simulated_recording() {
@@ -41,6 +40,10 @@ fn onnx_in_tract_scores_like_burn_on_a_simulated_recording() {
     write_model(&export_model(&model).unwrap().model, &onnx).unwrap();
     let sets = [SensorSet::All, SensorSet::RgbFault];
     let scratch = dir.path().join("scratch");
+    // The burn model itself as the pipeline's Predictor: the path of `eval --model` and the
+    // experiment runner, through the same loop.
+    let mut net = model.clone();
+    let c = uavsafe_pipeline::evaluate(&mut net, "model", &data, None, &sets, &scratch).unwrap();
     let mut burn = BurnEngine::from_model(model, Device::flex());
     let a = evaluate_engine(&mut burn, "burn", &data, None, &sets, &scratch).unwrap();
     let mut tract = TractEngine::open(&onnx, 1).unwrap();
@@ -57,7 +60,14 @@ fn onnx_in_tract_scores_like_burn_on_a_simulated_recording() {
             y.average_precision
         );
         assert!((x.peak_f1.f1 - y.peak_f1.f1).abs() < 1e-3, "{k}");
+        let z = &c.sensors[k];
+        assert_eq!(
+            x.average_precision, z.average_precision,
+            "{k}: engine vs model"
+        );
+        assert_eq!(x.peak_f1.f1, z.peak_f1.f1, "{k}: engine vs model");
     }
+    assert_eq!(a.frames, c.frames);
 
     let frames = calibration_frames(&data, None, 65, 86, 8, &scratch, &mut |_, _| {}).unwrap();
     assert_eq!(frames.len(), 8);
