@@ -215,6 +215,10 @@ fn one() -> usize {
 /// sys) on this project's 2-core machine at batch 16 and 32 alike; the cost scales with the pixel
 /// count (full resolution measured 4.6 samples per CPU-second, 16× the pixels).
 const TRAIN_SAMPLE_PIXELS_PER_CPU_S: f64 = 90.0 * 65.0 * 86.0;
+/// The share of frames with a person in view in a simulated acquisition of the quick preset's
+/// length (`cargo run -p uavsafe-sim --example label_share -- 8 1`: 67.7 % at 8 s); the box phase
+/// trains on those frames alone.
+const PRESENT_SHARE: f64 = 0.68;
 /// A phase-2 (presence) or test sample costs a forward pass, about a third of a training step.
 const FORWARD_FRACTION: f64 = 1.0 / 3.0;
 /// Simulator CPU-seconds per simulated second of one acquisition (measured: f-aisles-1, 6 s,
@@ -427,7 +431,7 @@ impl ExperimentPlan {
         for f in &folds {
             let train = f.train.len() as f64 * frames / self.frame_stride.max(1) as f64;
             let test = f.test.len() as f64 * frames;
-            box_se += per_run as f64 * train * self.epochs_box as f64;
+            box_se += per_run as f64 * train * PRESENT_SHARE * self.epochs_box as f64;
             pres_se += per_run as f64 * train * self.epochs_presence as f64;
             // Validation: one forward pass per `frame_stride`-th frame and epoch.
             test_fw += per_run as f64 * f.validation.len() as f64 * frames * epochs
@@ -657,8 +661,8 @@ impl ExperimentPlan {
     /// The paper's comparisons with the power to test them, overnight on 2 CPU cores: the whole
     /// table at 10 s per acquisition, the paper's 5 folds (each tests on one challenging fly
     /// acquisition and validates on three others), 3 seeds, the five models: 75 runs, each with
-    /// the quick preset's recipe trained three times as long (every 3rd frame of three times the
-    /// data, 12 + 3 epochs). `--dry-run` prints its cost.
+    /// the quick preset's recipe over more data (every 3rd frame of 26 acquisitions × 10 s
+    /// instead of every 4th of 24 × 8 s, 16 + 4 epochs). `--dry-run` prints its cost.
     pub fn study() -> Self {
         ExperimentPlan {
             preset: "study".into(),
@@ -668,8 +672,8 @@ impl ExperimentPlan {
                 seed: 1,
             },
             downscale: 4,
-            epochs_box: 12,
-            epochs_presence: 3,
+            epochs_box: 16,
+            epochs_presence: 4,
             batch_size: 16,
             learning_rate: 1e-3,
             seeds: vec![0, 1, 2],
@@ -678,7 +682,7 @@ impl ExperimentPlan {
             validation: 3,
             frame_stride: 3,
             augment: Self::cpu_augment(),
-            lr_schedule: LrSchedule::Cosine,
+            lr_schedule: LrSchedule::CosinePerStage,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
             conditions: TestCondition::standard(),
@@ -767,8 +771,9 @@ mod tests {
         );
         assert_eq!(e.runs, 75);
         assert_eq!(e.input, (260, 346));
-        // 75 runs × 29 recordings × 600 frames × 300 epochs.
-        assert_eq!(e.sample_epochs.0, 75.0 * 29.0 * 600.0 * 300.0);
+        // 75 runs × 29 recordings × 600 frames × 300 epochs, of which the frames with a person.
+        let expected = 75.0 * 29.0 * 600.0 * PRESENT_SHARE * 300.0;
+        assert!((e.sample_epochs.0 / expected - 1.0).abs() < 1e-12);
     }
 
     #[test]
@@ -805,9 +810,7 @@ mod tests {
         // 30 acquisitions: 3 test, 3 validation, 24 training.
         assert_eq!(f.1, 24);
         assert_eq!(e.runs, 10);
-        // The README promises 30 minutes on 2 cores; the plan aims at 28 by its own cost model,
-        // which counts every training frame in the box phase (so it errs high: the 4 s quick
-        // preset ran in 18.6 min).
+        // The README promises 30 minutes on 2 cores; the plan aims at 28 by its own cost model.
         assert!(e.wall_hours_2_cores * 60.0 <= 28.0, "{}", e.to_text());
         let d = p.deviations().join("\n");
         assert!(
