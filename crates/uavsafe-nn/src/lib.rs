@@ -33,7 +33,7 @@ pub use config::{LrSchedule, Phase, TrainConfig};
 pub use dropout::{Curriculum, DropoutSchedule, Stage};
 pub use error::{NnError, Result};
 pub use model::{Model, ModelConfig, ModelOutput, Variant};
-pub use predict::{Prediction, predict};
+pub use predict::{Prediction, predict, predict_batch};
 pub use sample::{SampleSource, TrainSample, VecSource};
 pub use squeezenet::SqueezeNetVersion;
 pub use synthetic::SyntheticSource;

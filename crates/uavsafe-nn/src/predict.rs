@@ -4,7 +4,7 @@ use burn::module::Module;
 use burn::tensor::Device;
 
 use crate::error::{NnError, Result};
-use crate::model::Model;
+use crate::model::{INPUT_CHANNELS, Model};
 use crate::sample::TrainSample;
 use crate::train::{input_tensor, stack};
 
@@ -27,15 +27,31 @@ pub fn predict(model: &Model, samples: &[TrainSample]) -> Result<Vec<Prediction>
     for (i, s) in samples.iter().enumerate() {
         s.check(i, cfg.height, cfg.width)?;
     }
+    predict_batch(model, stack(samples), samples.len())
+}
+
+/// Predictions for the `n` frames of `batch`, NCHW with [`INPUT_CHANNELS`] channels of the
+/// model's input size each, as [`predict`] gives them, without building a sample per frame.
+pub fn predict_batch(model: &Model, batch: Vec<f32>, n: usize) -> Result<Vec<Prediction>> {
+    let cfg = model.config();
+    let expected = n * INPUT_CHANNELS * cfg.height * cfg.width;
+    if batch.len() != expected {
+        return Err(NnError::Sample {
+            index: 0,
+            message: format!(
+                "{} values for a batch of {n}; expected {n}×{INPUT_CHANNELS}×{}×{} = {expected}",
+                batch.len(),
+                cfg.height,
+                cfg.width
+            ),
+        });
+    }
+    if n == 0 {
+        return Ok(Vec::new());
+    }
     let m = model.valid();
     let device = m.devices().into_iter().next().unwrap_or_else(Device::flex);
-    let x = input_tensor(
-        stack(samples),
-        samples.len(),
-        cfg.height,
-        cfg.width,
-        &device,
-    );
+    let x = input_tensor(batch, n, cfg.height, cfg.width, &device);
     let (boxes, presence) = m.infer(x);
     let tensor_err = |e| NnError::Tensor(format!("{e:?}"));
     let boxes: Vec<f32> = boxes

@@ -168,7 +168,6 @@ mod tests {
     /// Scores each frame by the mean of its first channel, so a blacked-out RGB scores 0.
     struct MeanOfRed {
         dims: (usize, usize),
-        calls: usize,
     }
 
     impl Predictor for MeanOfRed {
@@ -176,7 +175,6 @@ mod tests {
             self.dims
         }
         fn predict(&mut self, batch: &[f32], n: usize) -> Result<Vec<Prediction>, PipelineError> {
-            self.calls += 1;
             let (h, w) = self.dims;
             let size = INPUT_CHANNELS * h * w;
             assert_eq!(batch.len(), n * size);
@@ -192,19 +190,13 @@ mod tests {
 
     #[test]
     fn the_predictor_trait_is_object_safe_and_forwards() {
-        let mut p = MeanOfRed {
-            dims: (2, 3),
-            calls: 0,
-        };
+        let mut p = MeanOfRed { dims: (2, 3) };
         let d: &mut dyn Predictor = &mut p;
         assert_eq!(d.input_dims(), (2, 3));
         let out = d.predict(&[1.0; 2 * 36], 2).unwrap();
         assert_eq!(out.len(), 2);
         assert_eq!(out[0].score, 1.0);
-        let mut b: Box<dyn Predictor> = Box::new(MeanOfRed {
-            dims: (1, 1),
-            calls: 0,
-        });
+        let mut b: Box<dyn Predictor> = Box::new(MeanOfRed { dims: (1, 1) });
         assert_eq!(b.predict(&[0.5; 6], 1).unwrap()[0].score, 0.5);
     }
 

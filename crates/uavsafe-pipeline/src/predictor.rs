@@ -2,8 +2,7 @@
 //! and its implementation for the burn model.
 
 use uavsafe_eval::Prediction;
-use uavsafe_nn::model::INPUT_CHANNELS;
-use uavsafe_nn::{Model, TrainSample};
+use uavsafe_nn::Model;
 
 use crate::error::PipelineError;
 
@@ -38,8 +37,8 @@ impl<P: Predictor + ?Sized> Predictor for Box<P> {
     }
 }
 
-/// The burn model on its own device, through [`uavsafe_nn::predict`] (inference mode, the checks
-/// of [`TrainSample::check`]): what the experiment runner and `uavsafe eval --model` score.
+/// The burn model on its own device, through [`uavsafe_nn::predict_batch`] (inference mode, the
+/// batch size checked): what the experiment runner and `uavsafe eval --model` score.
 impl Predictor for Model {
     fn input_dims(&self) -> (usize, usize) {
         let c = self.config();
@@ -47,27 +46,7 @@ impl Predictor for Model {
     }
 
     fn predict(&mut self, batch: &[f32], n: usize) -> Result<Vec<Prediction>, PipelineError> {
-        let (height, width) = Predictor::input_dims(self);
-        let size = INPUT_CHANNELS * height * width;
-        if batch.len() != n * size {
-            return Err(PipelineError::Input(format!(
-                "{} values for batch {n}; expected {n}×{INPUT_CHANNELS}×{height}×{width} = {}",
-                batch.len(),
-                n * size
-            )));
-        }
-        let samples: Vec<TrainSample> = batch
-            .chunks_exact(size.max(1))
-            .map(|t| TrainSample {
-                tensor: t.to_vec(),
-                height,
-                width,
-                // Labels are not read by inference.
-                present: false,
-                bbox: [0.0; 4],
-            })
-            .collect();
-        let preds = uavsafe_nn::predict(self, &samples)?;
+        let preds = uavsafe_nn::predict_batch(self, batch.to_vec(), n)?;
         Ok(preds
             .into_iter()
             .map(|p| Prediction {

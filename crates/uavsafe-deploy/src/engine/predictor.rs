@@ -1,10 +1,10 @@
-//! Every engine as a [`Predictor`] of the pipeline crate, so that `uavsafe eval --onnx` runs the
+//! Every engine, as `dyn Engine`, a [`Predictor`] of the pipeline crate, so that `uavsafe eval --onnx` runs the
 //! same prediction loop as `uavsafe eval --model` and the experiment runner.
 
 use uavsafe_eval::Prediction;
 use uavsafe_pipeline::{PipelineError, Predictor};
 
-use super::{BurnEngine, Engine, EngineOutput, OrtEngine, TractEngine};
+use super::{Engine, EngineOutput};
 
 impl EngineOutput {
     /// One [`Prediction`] per sample: the presence probability as the score, and the box.
@@ -20,48 +20,20 @@ impl EngineOutput {
     }
 }
 
-/// [`Engine::infer`] as [`Predictor::predict`]; a [`crate::DeployError`] travels boxed in
-/// [`PipelineError::Predictor`] (`DeployError`'s `From<PipelineError>` unboxes it).
-fn predict_with<E: Engine + ?Sized>(
-    engine: &mut E,
-    batch: &[f32],
-    n: usize,
-) -> Result<Vec<Prediction>, PipelineError> {
-    engine
-        .infer(batch, n)
-        .map(|out| out.predictions())
-        .map_err(PipelineError::predictor)
-}
-
+/// [`Engine::infer`] as [`Predictor::predict`], for every engine behind `dyn Engine`; a
+/// [`crate::DeployError`] travels boxed in [`PipelineError::Predictor`] (`DeployError`'s
+/// `From<PipelineError>` unboxes it).
 impl Predictor for dyn Engine + '_ {
     fn input_dims(&self) -> (usize, usize) {
         Engine::input_dims(self)
     }
 
     fn predict(&mut self, batch: &[f32], n: usize) -> Result<Vec<Prediction>, PipelineError> {
-        predict_with(self, batch, n)
+        self.infer(batch, n)
+            .map(|out| out.predictions())
+            .map_err(PipelineError::predictor)
     }
 }
-
-macro_rules! engine_predictor {
-    ($($engine:ty),*) => {$(
-        impl Predictor for $engine {
-            fn input_dims(&self) -> (usize, usize) {
-                Engine::input_dims(self)
-            }
-
-            fn predict(
-                &mut self,
-                batch: &[f32],
-                n: usize,
-            ) -> Result<Vec<Prediction>, PipelineError> {
-                predict_with(self, batch, n)
-            }
-        }
-    )*};
-}
-
-engine_predictor!(BurnEngine, TractEngine, OrtEngine);
 
 #[cfg(test)]
 mod tests {
