@@ -25,6 +25,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use uavsafe_sensors::camera::{Intrinsics, Mount};
 
+use crate::clutter::StaticClutter;
 use crate::error::DataError;
 use crate::homography::{self, Homography};
 use crate::projection::{GroundDepth, RadarProjector, slant_depth};
@@ -65,6 +66,8 @@ pub struct Calibration {
     pub correspondences: usize,
     /// How the projector estimates ground depth at run time (see [`crate::projection`]).
     pub ground_depth: GroundDepth,
+    /// What is removed as static clutter before drawing (see [`crate::clutter`]).
+    pub static_clutter: StaticClutter,
 }
 
 /// First line of a written `calibration.toml`, before the CRC-32 (8 hex digits) of the rest: a
@@ -87,6 +90,8 @@ struct CalibrationToml {
     radar_dz_m: f64,
     #[serde(default)]
     correspondences: usize,
+    #[serde(default)]
+    static_clutter: StaticClutter,
 }
 
 impl TryFrom<CalibrationToml> for Calibration {
@@ -103,6 +108,7 @@ impl TryFrom<CalibrationToml> for Calibration {
             (None, s) => GroundDepth::from(s.unwrap_or(true)),
         };
         ground_depth.validate()?;
+        t.static_clutter.validate()?;
         Ok(Calibration {
             intrinsics: t.intrinsics,
             homography: t.homography,
@@ -111,6 +117,7 @@ impl TryFrom<CalibrationToml> for Calibration {
             radar_dz_m: t.radar_dz_m,
             correspondences: t.correspondences,
             ground_depth,
+            static_clutter: t.static_clutter,
         })
     }
 }
@@ -196,6 +203,7 @@ impl Calibration {
             radar_dz_m: self.radar_dz_m,
             d_max_m,
             ground_depth: self.ground_depth,
+            static_clutter: self.static_clutter,
         }
     }
 }
@@ -229,6 +237,7 @@ pub fn fit(
         radar_dz_m: mount.radar_offset_m[2],
         d_max_m: 1.0,
         ground_depth,
+        static_clutter: StaticClutter::Keep,
     };
     let mut src = Vec::with_capacity(corr.len());
     let mut dst = Vec::with_capacity(corr.len());
@@ -282,6 +291,7 @@ pub fn fit(
         radar_dz_m: proj.radar_dz_m,
         correspondences: corr.len(),
         ground_depth,
+        static_clutter: StaticClutter::default(),
     })
 }
 

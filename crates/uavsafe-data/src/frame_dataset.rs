@@ -112,7 +112,10 @@ impl FrameDataset {
             std::fs::create_dir_all(&c.dir).map_err(|e| DataError::io(&c.dir, e))?;
         }
         for dir in recordings {
-            let rec = Recording::open(dir)?;
+            let mut rec = Recording::open(dir)?;
+            if let Some(c) = calibration.and_then(|c| c.static_clutter.config()) {
+                rec.reject_static_clutter(c);
+            }
             warnings.extend(rec.warnings().iter().cloned());
             let index = PacketIndex::build(&rec.aedat_path())?;
             let projector = calibration.map(|c| c.projector(rec.meta().radar.d_max_m));

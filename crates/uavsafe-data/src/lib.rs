@@ -5,11 +5,13 @@
 //! - [`convert`]: a real DV .aedat4 + TI UART log + altimeter CSV into a recording folder.
 //! - [`dvs`]: DVS frames by eq. 8. [`altimeter`]: altitude interpolation.
 //! - [`homography`], [`projection`], [`calibration`]: radar columns by eq. 9 and the homography M.
+//! - [`clutter`]: static-clutter rejection on a flying drone (ego-velocity fitted on the detections).
 //! - [`tensor`], [`frame_dataset`]: the 6-channel input tensor and a lazy dataset over recordings.
 //! - [`folds`]: the paper's 5-fold protocol. [`preview`]: PNG/GIF previews.
 
 pub mod altimeter;
 pub mod calibration;
+pub mod clutter;
 pub mod convert;
 pub mod dataset;
 pub mod dvs;

@@ -18,6 +18,7 @@
 use serde::{Deserialize, Serialize};
 use uavsafe_sensors::Detection;
 
+use crate::clutter::StaticClutter;
 use crate::homography::{Homography, apply};
 
 /// Prior height of a radar column above the floor (paper §IV-A), metres.
@@ -131,6 +132,9 @@ pub struct RadarProjector {
     pub d_max_m: f64,
     /// How D follows from the slant range (default: slant range, person prior).
     pub ground_depth: GroundDepth,
+    /// What the tensor builders remove from the stream before a frame is drawn (the projector
+    /// itself draws what it is given; the filter needs the frames before, so it runs upstream).
+    pub static_clutter: StaticClutter,
 }
 
 /// One projected detection, in full-resolution pixel coordinates.

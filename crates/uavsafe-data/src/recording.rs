@@ -10,6 +10,7 @@ use uavsafe_sensors::aedat::{AedatReader, Packet, StreamInfo, StreamKind};
 use uavsafe_sensors::{Detection, Event, Frame, Imu};
 
 use crate::altimeter::Altimeter;
+use crate::clutter::{ClutterConfig, ClutterFilter};
 use crate::error::DataError;
 use crate::label::Label;
 use crate::merged::Merged;
@@ -173,6 +174,25 @@ impl Recording {
     /// Warnings found at open (see [`Recording::open`]).
     pub fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+
+    /// Drops the detections that the static world explains, frame by frame in time order, with a
+    /// causal [`ClutterFilter`] (the same the live path runs), and returns (detections before,
+    /// removed). A frame left empty stays a frame, so [`Recording::radar_frame_at`] gives nothing
+    /// for it rather than an older frame.
+    pub fn reject_static_clutter(&mut self, cfg: &ClutterConfig) -> (usize, usize) {
+        let mut filter = ClutterFilter::new(*cfg, self.meta.radar.velocity_resolution_mps);
+        let before = self.radar.len();
+        let mut radar = Vec::with_capacity(before);
+        for f in &mut self.radar_frames {
+            let (kept, _) = filter.push(f.0, &self.radar[f.1..f.2]);
+            let a = radar.len();
+            radar.extend(kept);
+            (f.1, f.2) = (a, radar.len());
+        }
+        let removed = before - radar.len();
+        self.radar = radar;
+        (before, removed)
     }
 
     /// The detections of the latest radar frame at or before `t_us` and no older than 1.5 radar

@@ -389,6 +389,7 @@ impl ExperimentPlan {
                 self.augment.rgb_gain[1]
             ));
         }
+        d.push("Radar detections that the drone's own motion explains (static clutter, its velocity fitted on the detections) are dropped before the columns are drawn, by default (`calibration.toml` `[static_clutter]`, DESIGN.md §6); the paper draws every on-chip detection.".into());
         if self.epochs_box % 2 == 1 || self.epochs_presence % 2 == 1 {
             d.push("SAUL's two stages are halves of each phase's optimizer steps (the paper: of its epochs), so a phase of any length has both.".into());
         }
@@ -760,7 +761,9 @@ mod tests {
     #[test]
     fn paper_preset_estimate_is_the_papers_protocol() {
         let p = ExperimentPlan::paper();
-        assert_eq!(p.deviations().len(), 1, "{:?}", p.deviations());
+        // Validation, and the static-clutter filter of the radar channel.
+        assert_eq!(p.deviations().len(), 2, "{:?}", p.deviations());
+        assert!(p.deviations().iter().any(|d| d.contains("static clutter")));
         let e = p.estimate(None).unwrap();
         assert_eq!(e.recordings, 30);
         assert_eq!(e.folds.len(), 5);

@@ -10,13 +10,16 @@
 //! The tensor is built by the same [`TensorBuilder`] as training
 //! (`uavsafe_data::FrameDataset::get`) from the same inputs: the DVS events of
 //! `[t − ΔT, t)` (a rolling buffer), the latest radar frame at or before `t` no older than 1.5
-//! radar periods (as `Recording::radar_frame_at`), and the altimeter. The one difference: training
+//! radar periods (as `Recording::radar_frame_at`) after the same causal static-clutter filter
+//! (`uavsafe_data::clutter`, run on every radar frame as it completes), and the altimeter. The one
+//! difference: training
 //! interpolates the height between the altimeter samples around `t` (the one after `t` is in the
 //! future), the live path holds the latest sample at or before `t`. Channels 0–4 are therefore
 //! bit-identical to training, channel 5 too wherever the height did not change between samples.
 
 use std::iter::Peekable;
 
+use uavsafe_data::clutter::ClutterFilter;
 use uavsafe_data::convert::EXTERNAL_TRIGGER_SOURCES;
 use uavsafe_data::dvs::DVS_WINDOW_US;
 use uavsafe_data::projection::RadarProjector;
@@ -187,6 +190,10 @@ pub struct LiveTensorizer {
     radar: Vec<Detection>,
     radar_t: Option<i64>,
     radar_max_age_us: i64,
+    /// The static-clutter filter of the projector's settings, and the current frame through it
+    /// (`None` until that frame is complete), as `FrameDataset` applies it offline.
+    clutter: Option<ClutterFilter>,
+    radar_kept: Option<Vec<Detection>>,
     altitude: Option<AltitudeSample>,
     event_cap: usize,
     events_dropped: u64,
@@ -200,6 +207,10 @@ impl LiveTensorizer {
         spec: TensorSpec,
         projector: Option<RadarProjector>,
     ) -> Result<Self, LiveError> {
+        let clutter = projector
+            .as_ref()
+            .and_then(|p| p.static_clutter.config().copied())
+            .map(|c| ClutterFilter::new(c, rec.meta().radar.velocity_resolution_mps));
         Ok(LiveTensorizer {
             builder: TensorBuilder::new(spec, &rec.meta().intrinsics, projector)?,
             downscale: spec.downscale.max(1) as usize,
@@ -208,6 +219,8 @@ impl LiveTensorizer {
             radar: Vec::new(),
             radar_t: None,
             radar_max_age_us: (1.5e6 / rec.meta().radar.frame_rate_hz) as i64,
+            clutter,
+            radar_kept: None,
             altitude: None,
             event_cap: EVENT_BUFFER_CAP,
             events_dropped: 0,
@@ -284,9 +297,12 @@ impl LiveTensorizer {
             SensorItem::Events(e) => self.push_events(e),
             SensorItem::Detection(d) => {
                 if self.radar_t != Some(d.t_us) {
+                    // The previous frame is complete: the filter sees every frame, used or not.
+                    self.finish_radar_frame();
                     self.radar.clear();
                     self.radar_t = Some(d.t_us);
                 }
+                self.radar_kept = None;
                 if self.radar.len() < RADAR_DETECTIONS_CAP {
                     self.radar.push(*d);
                 } else {
@@ -310,10 +326,28 @@ impl LiveTensorizer {
         &self.events[self.ev_start..]
     }
 
-    /// The detections of the radar frame in use at `t_us`.
+    /// Runs the current radar frame through the static-clutter filter once it is complete (its
+    /// time reached by another item); without a filter the frame is used as it came.
+    fn finish_radar_frame(&mut self) {
+        if let (Some(f), Some(t), None) = (&mut self.clutter, self.radar_t, &self.radar_kept) {
+            self.radar_kept = Some(f.push(t, &self.radar).0);
+        }
+    }
+
+    /// The current frame's detections after the filter (as they came without one, or while the
+    /// frame is not finished).
+    fn radar_frame(&self) -> &[Detection] {
+        match &self.radar_kept {
+            Some(k) if self.clutter.is_some() => k,
+            _ => &self.radar,
+        }
+    }
+
+    /// The detections of the radar frame in use at `t_us` (after the static-clutter filter once
+    /// a frame is built from it).
     pub fn radar_at(&self, t_us: i64) -> &[Detection] {
         match self.radar_t {
-            Some(t) if t <= t_us && t_us - t <= self.radar_max_age_us => &self.radar,
+            Some(t) if t <= t_us && t_us - t <= self.radar_max_age_us => self.radar_frame(),
             _ => &[],
         }
     }
@@ -330,9 +364,16 @@ impl LiveTensorizer {
         let t = frame.t_us;
         let h = self.height_at(t);
         self.window(t);
+        if self.radar_t.is_some_and(|rt| rt <= t) {
+            // Items come in time order, so the frame at or before `t` is complete.
+            self.finish_radar_frame();
+        }
         let events = &self.events[self.ev_start..];
         let dets = match self.radar_t {
-            Some(rt) if rt <= t && t - rt <= self.radar_max_age_us => &self.radar[..],
+            Some(rt) if rt <= t && t - rt <= self.radar_max_age_us => match &self.radar_kept {
+                Some(k) if self.clutter.is_some() => &k[..],
+                _ => &self.radar[..],
+            },
             _ => &[],
         };
         Ok(self.builder.build(frame, events, dets, h, out)?)
