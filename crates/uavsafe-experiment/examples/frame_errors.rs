@@ -10,8 +10,9 @@
 //! presence, their IoU, and three counts of the input tensor (radar columns drawn, those inside
 //! the person's box, DVS pixels with an event). A summary goes to stderr: the share of person
 //! frames boxed at IoU ≥ 0.5, the median errors of the box centre (as fractions of the image) and
-//! of its size (as ratios), the median presence on frames with and without a person, and how
-//! often the radar and the DVS carry a cue.
+//! of its size (as ratios), the median presence on frames with and without a person, how often
+//! the radar and the DVS carry a cue, and how much denser the DVS fires inside the box than
+//! outside it.
 
 use std::path::PathBuf;
 
@@ -29,6 +30,10 @@ struct Row {
     radar_cols: usize,
     radar_in_box: usize,
     dvs_share: f32,
+    /// Share of the person box's pixels with an event, and of the pixels outside it (NaN for a
+    /// frame without a person).
+    dvs_in_box: f32,
+    dvs_outside: f32,
 }
 
 fn median(mut v: Vec<f32>) -> f32 {
@@ -79,10 +84,30 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     s.present && u >= t[0] && u <= t[2]
                 })
                 .count();
-            let dvs = plane(3)
+            let fired: Vec<bool> = plane(3)
                 .iter()
                 .zip(plane(4))
-                .filter(|(a, b)| **a > 0.0 || **b > 0.0);
+                .map(|(a, b)| *a > 0.0 || *b > 0.0)
+                .collect();
+            let mut in_box = [0usize; 2];
+            let mut outside = [0usize; 2];
+            for (i, &f) in fired.iter().enumerate() {
+                let (u, v) = (
+                    ((i % w) as f32 + 0.5) / w as f32,
+                    ((i / w) as f32 + 0.5) / h as f32,
+                );
+                let inside = s.present && u >= t[0] && u <= t[2] && v >= t[1] && v <= t[3];
+                let slot = if inside { &mut in_box } else { &mut outside };
+                slot[0] += 1;
+                slot[1] += f as usize;
+            }
+            let share = |c: [usize; 2]| {
+                if s.present && c[0] > 0 {
+                    c[1] as f32 / c[0] as f32
+                } else {
+                    f32::NAN
+                }
+            };
             rows.push(Row {
                 present: s.present,
                 presence: p.presence,
@@ -91,7 +116,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 pred: p.bbox,
                 radar_cols: cols.len(),
                 radar_in_box,
-                dvs_share: dvs.count() as f32 / (h * w) as f32,
+                dvs_share: fired.iter().filter(|f| **f).count() as f32 / (h * w) as f32,
+                dvs_in_box: share(in_box),
+                dvs_outside: share(outside),
             });
         }
     }
@@ -171,6 +198,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "DVS pixels with an event: {:.3} with a person, {:.3} without",
         mean(person.iter().map(|r| r.dvs_share)),
         mean(empty.iter().map(|r| r.dvs_share))
+    );
+    eprintln!(
+        "with a person, DVS pixels with an event: {:.3} inside the box, {:.3} outside it",
+        mean(
+            person
+                .iter()
+                .filter(|r| r.dvs_in_box.is_finite())
+                .map(|r| r.dvs_in_box)
+        ),
+        mean(
+            person
+                .iter()
+                .filter(|r| r.dvs_outside.is_finite())
+                .map(|r| r.dvs_outside)
+        )
     );
     Ok(())
 }
