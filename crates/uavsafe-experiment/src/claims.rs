@@ -11,7 +11,7 @@ use uavsafe_eval::{Arm, BootstrapConfig, Claim, Prediction, Replicates, Results,
 
 use crate::error::ExperimentError;
 use crate::plan::{ExperimentPlan, ModelKind, TestCondition};
-use crate::runner::RunPredictions;
+use crate::runner::predict::RunPredictions;
 use crate::sensor_set::SensorSet;
 
 /// One side of a comparison: the (model, sensor set) arms whose peak F1 are averaged.
@@ -147,7 +147,7 @@ impl FrameSet {
 }
 
 fn label(model: ModelKind, seed: u64, fold: &Fold) -> String {
-    format!("{}/seed-{seed}/{}", model.key(), fold.name)
+    crate::runner::layout::Layout::run_label(model, seed, &fold.name)
 }
 
 fn stale(what: &str, this: String, first: String) -> ExperimentError {
@@ -339,7 +339,7 @@ pub(crate) fn add_statistics(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runner::ConditionPredictions;
+    use crate::runner::predict::ConditionPredictions;
 
     const BOX: [f32; 4] = [0.2, 0.2, 0.6, 0.8];
     const OFF: [f32; 4] = [0.4, 0.2, 0.8, 0.8];

@@ -78,6 +78,7 @@ pub fn write_learning_curves(
     plan: &ExperimentPlan,
     folds: &[Fold],
 ) -> Result<Option<PathBuf>, ExperimentError> {
+    let layout = crate::runner::layout::Layout::new(out);
     let mut top = Vec::new();
     let mut bottom = Vec::new();
     let mut any = false;
@@ -87,12 +88,7 @@ pub fn write_learning_curves(
             let mut losses = Vec::new();
             let mut marks = Vec::new();
             for (s, seed) in plan.seeds.iter().enumerate() {
-                let path = out
-                    .join("runs")
-                    .join(model.key())
-                    .join(format!("seed-{seed}"))
-                    .join(&fold.name)
-                    .join("losses.csv");
+                let path = layout.losses(*model, *seed, &fold.name);
                 if !path.exists() {
                     continue;
                 }
