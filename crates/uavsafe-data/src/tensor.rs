@@ -40,6 +40,29 @@ impl TensorSpec {
             intrinsics.width as usize / s,
         )
     }
+
+    /// The one rule that matches a model's input to a recording: the spec whose tensor for a
+    /// camera of `intrinsics` is `input` = (height, width), i.e. the integer downscale `s ≥ 1`
+    /// with [`TensorSpec::dims`] equal to `input`. Training, `uavsafe detect`, `uavsafe eval`,
+    /// the int8 calibration and the experiment all size their tensors by it.
+    pub fn for_input(
+        intrinsics: &Intrinsics,
+        input: (usize, usize),
+    ) -> Result<TensorSpec, DataError> {
+        let largest = intrinsics.height.min(intrinsics.width).max(1);
+        (1..=largest)
+            .map(|downscale| TensorSpec { downscale })
+            .find(|spec| spec.dims(intrinsics) == input)
+            .ok_or_else(|| {
+                DataError::invalid(
+                    "model input",
+                    format!(
+                        "{}×{} is no integer downscale of the {}×{} camera",
+                        input.0, input.1, intrinsics.height, intrinsics.width
+                    ),
+                )
+            })
+    }
 }
 
 /// What went into one tensor.
@@ -248,6 +271,25 @@ mod tests {
             height: h,
             ..Intrinsics::default()
         }
+    }
+
+    #[test]
+    fn the_spec_for_an_input_is_the_downscale_that_gives_it() {
+        let davis = intr(346, 260);
+        for (input, s) in [
+            ((260, 346), 1),
+            ((130, 173), 2),
+            ((65, 86), 4),
+            ((52, 69), 5),
+        ] {
+            let spec = TensorSpec::for_input(&davis, input).unwrap();
+            assert_eq!(spec.downscale, s, "{input:?}");
+            assert_eq!(spec.dims(&davis), input);
+        }
+        // The height alone is not enough: 65 rows is s = 4, whose width is 86, not 80.
+        assert!(TensorSpec::for_input(&davis, (65, 80)).is_err());
+        assert!(TensorSpec::for_input(&davis, (100, 133)).is_err());
+        assert!(TensorSpec::for_input(&davis, (0, 0)).is_err());
     }
 
     #[test]

@@ -86,7 +86,7 @@ pub fn calibration_frames(
     scratch: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<Vec<f32>>, DeployError> {
-    let (_, ds) = open_test_dataset(data, recordings, height, scratch)?;
+    let (_, ds) = open_test_dataset(data, recordings, (height, width), scratch)?;
     if ds.is_empty() || n == 0 {
         return Err(qerr(format!(
             "{}: no calibration frames ({} in the dataset, {n} asked for)",

@@ -55,7 +55,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let step: usize = a.get(3).map_or(Ok(2), |s| s.parse())?;
     let (m, state) = load_model_with_state(&model, &Device::flex())?;
     let scratch = std::env::temp_dir().join(format!("uavsafe-frame-errors-{}", std::process::id()));
-    let (_, ds) = open_test_dataset(&data, Some(&recs), state.config.model.height, &scratch)?;
+    let (_, ds) = open_test_dataset(
+        &data,
+        Some(&recs),
+        (state.config.model.height, state.config.model.width),
+        &scratch,
+    )?;
     let src = DatasetSource::new(&ds);
     let mut rows = Vec::new();
     let idx: Vec<usize> = (0..src.len()).step_by(step.max(1)).collect();

@@ -133,8 +133,7 @@ pub fn evaluate<P: Predictor + ?Sized>(
     sets: &[SensorSet],
     scratch: &Path,
 ) -> Result<ModelEvaluation, PipelineError> {
-    let (h, _) = predictor.input_dims();
-    let (names, test) = open_test_dataset(data, recordings, h, scratch)?;
+    let (names, test) = open_test_dataset(data, recordings, predictor.input_dims(), scratch)?;
     let preds = predict_dataset(predictor, &test, sets)?;
     summarize(label.to_string(), names, &preds.sensors, &preds.truths)
 }

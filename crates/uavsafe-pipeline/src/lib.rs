@@ -13,7 +13,9 @@ pub mod evaluate;
 pub mod predictor;
 pub mod sensor_set;
 
-pub use dataset::{downscale_for_height, ensure_calibration, open_test_dataset};
+pub use dataset::{
+    calibration_for_recording, ensure_calibration, open_test_dataset, spec_for_recording,
+};
 pub use error::PipelineError;
 pub use evaluate::{
     BATCH, ModelEvaluation, SetPredictions, evaluate, evaluate_model, predict_dataset, summarize,

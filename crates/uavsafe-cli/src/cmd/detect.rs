@@ -3,7 +3,7 @@
 //! (engine, frames, fps, latency mean/std/p99, faults flagged) as the last line on stdout.
 
 use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::Context as _;
 use serde::Serialize;
@@ -84,41 +84,22 @@ impl Write for JsonOut<'_> {
     }
 }
 
+/// `--calibration`, else the pipeline's look-up in the recording's dataset folder
+/// ([`uavsafe_pipeline::calibration_for_recording`]), else none with a note.
 fn find_calibration(args: &Args) -> anyhow::Result<Option<Calibration>> {
-    let path = match &args.calibration {
-        Some(p) => Some(p.clone()),
-        None => args
-            .recording
-            .parent()
-            .map(|d| d.join("calibration.toml"))
-            .filter(|p| p.is_file()),
-    };
-    match path {
-        Some(p) => Ok(Some(Calibration::load(&p)?)),
-        None => {
-            eprintln!(
-                "note: no calibration.toml beside {} (give --calibration): the radar channel stays zero",
-                args.recording.display()
-            );
-            Ok(None)
-        }
+    let mut note = |line: String| eprintln!("{line}");
+    let found = uavsafe_pipeline::calibration_for_recording(
+        &args.recording,
+        args.calibration.as_deref(),
+        Some(&mut note),
+    )?;
+    if found.is_none() {
+        eprintln!(
+            "note: no calibration.toml beside {} (give --calibration): the radar channel stays zero",
+            args.recording.display()
+        );
     }
-}
-
-/// The integer downscale that gives the model's input size for the recording's camera.
-fn downscale_for(rec: &Recording, (h, w): (usize, usize), model: &Path) -> anyhow::Result<u32> {
-    let k = &rec.meta().intrinsics;
-    (1..=k.height.max(1))
-        .find(|&s| (k.height / s) as usize == h && (k.width / s) as usize == w)
-        .ok_or_else(|| {
-            anyhow::anyhow!(
-                "{}: the model takes {h}×{w}, which is no integer downscale of the recording's \
-                 {}×{} camera",
-                model.display(),
-                k.height,
-                k.width
-            )
-        })
+    Ok(found)
 }
 
 /// Runs the subcommand.
@@ -135,10 +116,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut engine = open_engine(kind, &args.model)
         .with_context(|| format!("opening {}", args.model.display()))?;
     let dims = engine.input_dims();
-    let downscale = downscale_for(&rec, dims, &args.model)?;
+    let spec = TensorSpec::for_input(&rec.meta().intrinsics, dims)
+        .with_context(|| format!("{}", args.model.display()))?;
     let calibration = find_calibration(&args)?;
     let opts = DetectOptions {
-        spec: TensorSpec { downscale },
+        spec,
         projector: calibration
             .as_ref()
             .map(|c| c.projector(rec.meta().radar.d_max_m)),

@@ -1,7 +1,7 @@
 //! `uavsafe preview`: what the network sees for one frame (PNG) or a frame range (animated GIF):
 //! RGB with the label box, DVS positive, DVS negative, radar columns over the image.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::Context as _;
 use uavsafe_data::frame_dataset::FrameDataset;
@@ -51,14 +51,11 @@ fn parse_range(s: &str) -> anyhow::Result<std::ops::Range<usize>> {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let calibration = match &args.calibration {
-        Some(p) => Some(uavsafe_data::Calibration::load(p)?),
-        None => {
-            let parent = args.recording.parent().unwrap_or(Path::new("."));
-            let scratch = std::env::temp_dir().join("uavsafe-preview");
-            uavsafe_pipeline::ensure_calibration(parent, &scratch, &mut |_| {})?
-        }
-    };
+    let calibration = uavsafe_pipeline::calibration_for_recording(
+        &args.recording,
+        args.calibration.as_deref(),
+        None,
+    )?;
     if calibration.is_none() {
         eprintln!("warning: no calibration found: the radar panel is empty");
     }

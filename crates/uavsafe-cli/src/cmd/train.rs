@@ -7,7 +7,6 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use uavsafe_data::DatasetManifest;
 use uavsafe_data::frame_dataset::{CacheConfig, CacheDtype, FrameDataset};
-use uavsafe_data::tensor::TensorSpec;
 use uavsafe_experiment::DatasetSource;
 use uavsafe_nn::{BackendConfig, BackendKind, TrainConfig};
 
@@ -99,18 +98,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "{}: no recordings to train on",
         args.data.display()
     );
-    let h = config.model.height;
-    let downscale = (1..=8u32)
-        .find(|&s| 260 / s as usize == h && 346 / s as usize == config.model.width)
-        .with_context(|| {
-            format!(
-                "{}: model input {}×{} is not 260×346 divided by an integer (1..8)",
-                args.config.display(),
-                h,
-                config.model.width
-            )
-        })?;
-    let calibration = uavsafe_pipeline::ensure_calibration(&args.data, &args.out, &mut |_| {})?;
+    // The one rule for the input size: the downscale of the recordings' camera that gives the
+    // config's input.
+    let input = (config.model.height, config.model.width);
+    let spec = uavsafe_pipeline::spec_for_recording(&args.data.join(&names[0]), input)
+        .with_context(|| format!("{}: model input", args.config.display()))?;
+    let calibration = uavsafe_pipeline::ensure_calibration(&args.data, &args.out, None)?;
     if calibration.is_none() {
         eprintln!(
             "warning: no calibration.toml or calibration/ recording in the dataset: the radar channel is zero"
@@ -122,12 +115,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let open = |names: &[String]| -> anyhow::Result<FrameDataset> {
         let paths: Vec<PathBuf> = names.iter().map(|n| args.data.join(n)).collect();
-        let ds = FrameDataset::new(
-            &paths,
-            TensorSpec { downscale },
-            calibration.as_ref(),
-            Some(&cache),
-        )?;
+        let ds = FrameDataset::new(&paths, spec, calibration.as_ref(), Some(&cache))?;
         for w in ds.warnings() {
             eprintln!("warning: {w}");
         }

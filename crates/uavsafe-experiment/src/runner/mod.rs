@@ -127,7 +127,7 @@ pub fn run(
         let _ = on_event(Event::Stage(line));
     };
     let calibration =
-        uavsafe_pipeline::ensure_calibration(&data_dir, layout.out(), &mut note)?;
+        uavsafe_pipeline::ensure_calibration(&data_dir, layout.out(), Some(&mut note))?;
     let folds = ctx.plan.make_folds(&manifest)?;
     timing::add(&mut stages, "simulate", clock.elapsed());
     if folds.is_empty() {
