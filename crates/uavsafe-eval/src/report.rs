@@ -20,21 +20,6 @@ use crate::folds::{FoldEvaluation, Summary};
 use crate::plot::{BandCurve, GridStyle, Labels, Panel, SeedBand, plot_pr_grid_png_svg};
 use crate::pr::PrCurve;
 
-/// Model names in report order: the paper's two curricula, then the architecture ablations.
-pub const MODELS: [&str; 5] = ["blackin", "saul", "early_fusion", "rgb_only", "dvs_only"];
-/// Sensor sets and conditions in report order (others follow alphabetically).
-pub const SENSOR_SETS: [&str; 10] = [
-    "all",
-    "rgb_fault",
-    "no_dvs",
-    "no_radar",
-    "rgb_fault_no_radar",
-    "rgb_fault_no_dvs",
-    "no_dvs_no_radar",
-    "rgb_frozen",
-    "low_light",
-    "lens_dirt",
-];
 /// Points kept per stored curve.
 pub const STORED_CURVE_POINTS: usize = 512;
 
@@ -49,9 +34,9 @@ pub type Table<T> = BTreeMap<String, BTreeMap<String, T>>;
 /// The evaluation of one trained model (one seed) under one sensor set.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunResult {
-    /// Model name (see [`MODELS`]).
+    /// Model key (named for the report by a [`Vocabulary`]).
     pub model: String,
-    /// Sensor set or condition at test time (see [`SENSOR_SETS`]).
+    /// Sensor set or condition at test time (named for the report by a [`Vocabulary`]).
     pub sensors: String,
     /// Training seed.
     pub seed: u64,
@@ -259,32 +244,40 @@ fn pct0(g: f64) -> String {
     format!("{g:+.0} %")
 }
 
-/// Display name of a model key.
-pub fn display_model(key: &str) -> String {
-    match key {
-        "blackin" => "BlackIn".to_owned(),
-        "saul" => "SAUL".to_owned(),
-        "early_fusion" => "Early fusion".to_owned(),
-        "rgb_only" => "RGB only".to_owned(),
-        "dvs_only" => "DVS only".to_owned(),
-        other => other.replace('_', " "),
-    }
+/// How a report names and orders the caller's models and sensor sets (or conditions): this crate
+/// knows none of them, so that renaming one touches the crate that defines it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Vocabulary {
+    /// (key, display name) of each model, in report order.
+    pub models: Vec<(String, String)>,
+    /// (key, display name) of each sensor set or condition, in report order.
+    pub sensors: Vec<(String, String)>,
 }
 
-/// Display name of a sensor-set key.
-pub fn display_sensors(key: &str) -> String {
-    match key {
-        "all" => "All sensors".to_owned(),
-        "rgb_fault" => "RGB fault".to_owned(),
-        "no_dvs" => "No DVS".to_owned(),
-        "no_radar" => "No radar".to_owned(),
-        "rgb_fault_no_radar" => "RGB fault + no radar".to_owned(),
-        "rgb_fault_no_dvs" => "RGB fault + no DVS".to_owned(),
-        "no_dvs_no_radar" => "No DVS + no radar".to_owned(),
-        "rgb_frozen" => "RGB frozen".to_owned(),
-        "low_light" => "Low light".to_owned(),
-        "lens_dirt" => "Lens dirt".to_owned(),
-        other => other.replace('_', " "),
+impl Vocabulary {
+    /// The display name of model `key`; an unknown key is shown with spaces for underscores.
+    pub fn model(&self, key: &str) -> String {
+        Self::name(&self.models, key)
+    }
+
+    /// The display name of sensor set or condition `key` (as [`Vocabulary::model`]).
+    pub fn sensors(&self, key: &str) -> String {
+        Self::name(&self.sensors, key)
+    }
+
+    fn name(names: &[(String, String)], key: &str) -> String {
+        names
+            .iter()
+            .find(|(k, _)| k == key)
+            .map_or_else(|| key.replace('_', " "), |(_, n)| n.clone())
+    }
+
+    fn model_keys(&self) -> Vec<&str> {
+        self.models.iter().map(|(k, _)| k.as_str()).collect()
+    }
+
+    fn sensor_keys(&self) -> Vec<&str> {
+        self.sensors.iter().map(|(k, _)| k.as_str()).collect()
     }
 }
 
@@ -307,18 +300,18 @@ fn cell(m: &MeanStd) -> String {
 }
 
 /// A table of `t`, each cell followed by its interval in `ci` where there is one.
-fn table_md(out: &mut String, t: &Table<MeanStd>, ci: &Table<[f64; 2]>) {
-    let models = ordered(t.keys(), &MODELS);
-    let sensors = ordered(t.values().flat_map(|s| s.keys()), &SENSOR_SETS);
+fn table_md(out: &mut String, t: &Table<MeanStd>, ci: &Table<[f64; 2]>, names: &Vocabulary) {
+    let models = ordered(t.keys(), &names.model_keys());
+    let sensors = ordered(t.values().flat_map(|s| s.keys()), &names.sensor_keys());
     out.push_str("| Model |");
     for s in &sensors {
-        let _ = write!(out, " {} |", display_sensors(s));
+        let _ = write!(out, " {} |", names.sensors(s));
     }
     out.push_str("\n|---|");
     out.push_str(&"---|".repeat(sensors.len()));
     out.push('\n');
     for m in &models {
-        let _ = write!(out, "| {} |", display_model(m));
+        let _ = write!(out, "| {} |", names.model(m));
         for s in &sensors {
             match t.get(m).and_then(|row| row.get(s)) {
                 Some(v) => {
@@ -341,9 +334,13 @@ type LabelledBand = (String, SeedBand, usize);
 /// Draws each of [`Results::figures`] (or the default figure) into `dir` from the stored curves
 /// of the runs; returns (file stem, title, labels) of each figure drawn. A model keeps its colour
 /// in every figure.
-fn write_plots(dir: &Path, r: &Results) -> Result<Vec<(String, String, Labels)>, EvalError> {
-    let all_models = ordered(r.runs.iter().map(|x| &x.model), &MODELS);
-    let all_sensors = ordered(r.runs.iter().map(|x| &x.sensors), &SENSOR_SETS);
+fn write_plots(
+    dir: &Path,
+    r: &Results,
+    names: &Vocabulary,
+) -> Result<Vec<(String, String, Labels)>, EvalError> {
+    let all_models = ordered(r.runs.iter().map(|x| &x.model), &names.model_keys());
+    let all_sensors = ordered(r.runs.iter().map(|x| &x.sensors), &names.sensor_keys());
     let default = [PrFigure {
         stem: DEFAULT_FIGURE_STEM.to_owned(),
         title: "Precision–recall per sensor set".to_owned(),
@@ -382,10 +379,10 @@ fn write_plots(dir: &Path, r: &Results) -> Result<Vec<(String, String, Labels)>,
                     continue;
                 }
                 let colour = all_models.iter().position(|k| k == m).unwrap_or(0);
-                curves.push((display_model(m), SeedBand::of(&seeds), colour));
+                curves.push((names.model(m), SeedBand::of(&seeds), colour));
             }
             if !curves.is_empty() {
-                panels.push((display_sensors(s), curves));
+                panels.push((names.sensors(s), curves));
             }
         }
         if panels.is_empty() {
@@ -422,20 +419,25 @@ fn write_plots(dir: &Path, r: &Results) -> Result<Vec<(String, String, Labels)>,
 }
 
 /// Writes `dir/results.json`, the PR figures (PNG and SVG; see [`Results::figures`]) and
-/// `dir/report.md`; creates `dir` if needed. Returns the paths written.
-pub fn write_report(dir: &Path, r: &Results) -> Result<Vec<PathBuf>, EvalError> {
+/// `dir/report.md`, with the models and sensor sets named and ordered by `names`; creates `dir`
+/// if needed. Returns the paths written.
+pub fn write_report(
+    dir: &Path,
+    r: &Results,
+    names: &Vocabulary,
+) -> Result<Vec<PathBuf>, EvalError> {
     uavsafe_fs::create_dir_all(dir)?;
     let mut files = Vec::new();
     let json = dir.join(RESULTS_JSON);
     r.save_json(&json)?;
     files.push(json);
-    let plots = write_plots(dir, r)?;
+    let plots = write_plots(dir, r, names)?;
     for (stem, ..) in &plots {
         files.push(dir.join(format!("{stem}.png")));
         files.push(dir.join(format!("{stem}.svg")));
     }
     let md = dir.join(REPORT_MD);
-    uavsafe_fs::write_atomic(&md, render_markdown(r, &plots).as_bytes())?;
+    uavsafe_fs::write_atomic(&md, render_markdown(r, &plots, names).as_bytes())?;
     files.push(md);
     Ok(files)
 }
@@ -542,7 +544,7 @@ fn claims_md(o: &mut String, r: &Results) {
 }
 
 /// The text of report.md (plots as returned by the plotting step).
-fn render_markdown(r: &Results, plots: &[(String, String, Labels)]) -> String {
+fn render_markdown(r: &Results, plots: &[(String, String, Labels)], names: &Vocabulary) -> String {
     let mut o = String::new();
     o.push_str("# uavsafe experiment report\n\n");
     let seeds: std::collections::BTreeSet<u64> = r.runs.iter().map(|x| x.seed).collect();
@@ -576,7 +578,7 @@ fn render_markdown(r: &Results, plots: &[(String, String, Labels)]) -> String {
         o.push_str("- none were evaluated in this experiment.\n");
     }
     for (key, what) in &r.conditions {
-        let _ = writeln!(o, "- {}: {what}", display_sensors(key));
+        let _ = writeln!(o, "- {}: {what}", names.sensors(key));
     }
     o.push('\n');
     o.push_str("## Peak F1\n\n");
@@ -592,7 +594,7 @@ fn render_markdown(r: &Results, plots: &[(String, String, Labels)]) -> String {
              Claims (seeds and test frames resampled: the std sees only the seeds).\n\n",
         );
     }
-    table_md(&mut o, &r.peak_f1, &r.peak_f1_ci95);
+    table_md(&mut o, &r.peak_f1, &r.peak_f1_ci95, names);
     if let Some(prior) = r.prior_peak_f1 {
         let _ = writeln!(
             o,
@@ -604,11 +606,11 @@ fn render_markdown(r: &Results, plots: &[(String, String, Labels)]) -> String {
     }
     o.push_str("\n## Average precision\n\n");
     o.push_str("All-point interpolated AP (VOC 2010+) of the same pooled curves; mean ± std over n seeds.\n\n");
-    table_md(&mut o, &r.ap, &Table::new());
+    table_md(&mut o, &r.ap, &Table::new(), names);
     if !r.fold_peak_f1.is_empty() {
         o.push_str("\n## Peak F1 per fold\n\n");
         o.push_str("Each fold's own peak F1; mean ± std over every (seed, fold).\n\n");
-        table_md(&mut o, &r.fold_peak_f1, &Table::new());
+        table_md(&mut o, &r.fold_peak_f1, &Table::new(), names);
     }
     claims_md(&mut o, r);
     if !plots.is_empty() || !r.sample_frames.is_empty() || r.learning_curves.is_some() {

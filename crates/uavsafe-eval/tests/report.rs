@@ -11,8 +11,38 @@ use uavsafe_eval::plot::{
 use uavsafe_eval::report::{PrFigure, Table};
 use uavsafe_eval::{
     BootstrapConfig, Claim, FoldData, MeanStd, PrCurve, Prediction, Results, RunResult, StageTime,
-    Truth, Verdict, evaluate_folds, write_report,
+    Truth, Verdict, Vocabulary, evaluate_folds, write_report,
 };
+
+/// The paper's names, as uavsafe-experiment gives them (this crate knows none of its own).
+fn names() -> Vocabulary {
+    let pairs = |v: &[(&str, &str)]| -> Vec<(String, String)> {
+        v.iter()
+            .map(|&(k, n)| (k.to_owned(), n.to_owned()))
+            .collect()
+    };
+    Vocabulary {
+        models: pairs(&[
+            ("blackin", "BlackIn"),
+            ("saul", "SAUL"),
+            ("early_fusion", "Early fusion"),
+            ("rgb_only", "RGB only"),
+            ("dvs_only", "DVS only"),
+        ]),
+        sensors: pairs(&[
+            ("all", "All sensors"),
+            ("rgb_fault", "RGB fault"),
+            ("no_dvs", "No DVS"),
+            ("no_radar", "No radar"),
+            ("rgb_fault_no_radar", "RGB fault + no radar"),
+            ("rgb_fault_no_dvs", "RGB fault + no DVS"),
+            ("no_dvs_no_radar", "No DVS + no radar"),
+            ("rgb_frozen", "RGB frozen"),
+            ("low_light", "Low light"),
+            ("lens_dirt", "Lens dirt"),
+        ]),
+    }
+}
 
 const B: [f32; 4] = [0.2, 0.1, 0.5, 0.9];
 
@@ -118,7 +148,7 @@ fn hand_made() -> Results {
 #[test]
 fn report_md_holds_the_paper_form_table_and_gain_rows() {
     let dir = tempfile::tempdir().unwrap();
-    let files = write_report(dir.path(), &hand_made()).unwrap();
+    let files = write_report(dir.path(), &hand_made(), &names()).unwrap();
     let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(files.iter().any(|f| f.ends_with("report.md")));
     // Column order: the paper's sensor sets first, conditions after.
@@ -189,7 +219,7 @@ fn thin_evidence_is_said_in_the_report() {
     (c.seeds, c.blocks) = (1, 4);
     r.claims = vec![c];
     let dir = tempfile::tempdir().unwrap();
-    write_report(dir.path(), &r).unwrap();
+    write_report(dir.path(), &r, &names()).unwrap();
     let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(md.contains("With one seed, seed-to-seed variation is not in the interval."));
     assert!(md.contains("Only 4 blocks"), "{md}");
@@ -255,7 +285,7 @@ fn runs_aggregate_over_seeds_and_folds_and_plots_are_valid() {
 
     // No figures asked for: one grid of every model in every sensor set.
     let dir = tempfile::tempdir().unwrap();
-    let files = write_report(dir.path(), &r).unwrap();
+    let files = write_report(dir.path(), &r, &names()).unwrap();
     assert_eq!(
         Results::load_json(&dir.path().join("results.json")).unwrap(),
         r
@@ -293,7 +323,7 @@ fn runs_aggregate_over_seeds_and_folds_and_plots_are_valid() {
         },
     ];
     let dir = tempfile::tempdir().unwrap();
-    write_report(dir.path(), &r).unwrap();
+    write_report(dir.path(), &r, &names()).unwrap();
     assert_grid(&dir.path().join("curricula"), 2, &["SAUL", "BlackIn"]);
     assert_grid(
         &dir.path().join("all_sensors"),
@@ -308,7 +338,7 @@ fn runs_aggregate_over_seeds_and_folds_and_plots_are_valid() {
         assert!(svg.contains("#FF7F0E"), "{stem}");
     }
     if let Ok(keep) = std::env::var("UAVSAFE_EVAL_KEEP") {
-        write_report(Path::new(&keep), &r).unwrap();
+        write_report(Path::new(&keep), &r, &names()).unwrap();
     }
 }
 
@@ -508,7 +538,7 @@ fn a_full_grid_of_synthetic_seeds_is_drawn() {
     ];
     let dir = tempfile::tempdir().unwrap();
     let out = std::env::var("UAVSAFE_EVAL_KEEP").map_or_else(|_| dir.path().to_owned(), Into::into);
-    write_report(&out, &r).unwrap();
+    write_report(&out, &r, &names()).unwrap();
     assert_grid(&out.join("pr_curriculum"), sets.len(), &["SAUL", "BlackIn"]);
     assert_grid(
         &out.join("pr_architecture"),

@@ -6,10 +6,11 @@
 use std::collections::{BTreeMap, HashMap};
 
 use uavsafe_data::folds::Fold;
-use uavsafe_eval::report::{PrFigure, display_model, display_sensors};
+use uavsafe_eval::report::PrFigure;
 use uavsafe_eval::{Arm, BootstrapConfig, Claim, Prediction, Replicates, Results, Truth};
 
 use crate::error::ExperimentError;
+use crate::names::model_name;
 use crate::plan::{ExperimentPlan, ModelKind, TestCondition};
 use crate::runner::predict::RunPredictions;
 use crate::sensor_set::SensorSet;
@@ -47,9 +48,9 @@ pub fn paper_claims(sets: &[SensorSet]) -> Vec<ClaimSpec> {
         name,
         what: format!(
             "{} vs {}, {}",
-            display_model(a.key()),
-            display_model(b.key()),
-            display_sensors(set.key())
+            model_name(a),
+            model_name(b),
+            set.display_name()
         ),
         paper_pct,
         a: vec![(a, set)],

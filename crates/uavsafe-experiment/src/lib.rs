@@ -9,12 +9,14 @@
 //! - [`source`]: the data crate's dataset as the training crate's sample source.
 //! - [`runner`]: the resumable experiment itself.
 //! - [`claims`]: the paper's comparisons, judged by a paired block bootstrap.
+//! - [`names`]: what the report calls the models, sensor sets and conditions.
 //! - [`timing`]: wall and CPU time per stage.
 
 pub mod claims;
 pub mod error;
 pub mod evaluate;
 pub mod learning;
+pub mod names;
 pub mod plan;
 pub mod runner;
 pub mod source;

@@ -48,6 +48,19 @@ impl SensorSet {
         }
     }
 
+    /// The name a report shows (`All sensors`, `RGB fault`, ...).
+    pub fn display_name(self) -> &'static str {
+        match self {
+            SensorSet::All => "All sensors",
+            SensorSet::RgbFault => "RGB fault",
+            SensorSet::NoDvs => "No DVS",
+            SensorSet::NoRadar => "No radar",
+            SensorSet::RgbFaultNoRadar => "RGB fault + no radar",
+            SensorSet::RgbFaultNoDvs => "RGB fault + no DVS",
+            SensorSet::NoDvsNoRadar => "No DVS + no radar",
+        }
+    }
+
     /// Parses a key written by [`SensorSet::key`].
     pub fn from_key(key: &str) -> Option<SensorSet> {
         SensorSet::EVERY.into_iter().find(|s| s.key() == key)

@@ -176,7 +176,7 @@ pub fn run(
     results.stages = stages.clone();
     results.wall_s = previous_wall + started.elapsed().as_secs_f64();
     results.save_json(&layout.results())?;
-    uavsafe_eval::write_report(layout.out(), &results)?;
+    uavsafe_eval::write_report(layout.out(), &results, &crate::names::vocabulary())?;
     write_wall(&layout, results.wall_s)?;
     write_timings(&layout, &stages)?;
     Ok(results)
