@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::DataError;
-use crate::meta::{Difficulty, Mode};
+use crate::meta::{Difficulty, FlightMode};
 use crate::recording::Recording;
 
 /// File name of the dataset manifest.
@@ -26,7 +26,7 @@ pub struct DatasetEntry {
     /// Background difficulty.
     pub difficulty: Difficulty,
     /// Hover or fly.
-    pub mode: Mode,
+    pub mode: FlightMode,
 }
 
 /// Contents of `dataset.toml`.
@@ -182,7 +182,7 @@ mod tests {
             path: name.into(),
             set: "f-aisles".into(),
             difficulty: Difficulty::Challenging,
-            mode: Mode::Fly,
+            mode: FlightMode::Fly,
         };
         let m = DatasetManifest {
             recordings: vec![e("f-aisles-1"), e("f-aisles-2")],
@@ -215,9 +215,9 @@ mod tests {
         };
         let m = DatasetManifest {
             recordings: vec![
-                e("f-aisles-1", Mode::Fly),
-                e("h-wall-2", Mode::Hover),
-                e("f-gate-3", Mode::Fly),
+                e("f-aisles-1", FlightMode::Fly),
+                e("h-wall-2", FlightMode::Hover),
+                e("f-gate-3", FlightMode::Fly),
             ],
         };
         m.save(d.path()).unwrap();
@@ -256,7 +256,7 @@ mod tests {
             path: path.into(),
             set: "f-aisles".into(),
             difficulty: Difficulty::Challenging,
-            mode: Mode::Fly,
+            mode: FlightMode::Fly,
         };
         for (e, want) in [
             (entry("../escape", "a"), "path separator"),

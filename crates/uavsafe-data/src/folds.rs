@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dataset::{DatasetEntry, DatasetManifest};
 use crate::error::DataError;
-use crate::meta::{Difficulty, Mode};
+use crate::meta::{Difficulty, FlightMode};
 
 /// Number of folds of the paper's protocol.
 pub const FOLDS: usize = 5;
@@ -48,7 +48,7 @@ impl Fold {
         }
         let entry = |n: &str| m.recordings.iter().find(|r| r.name == n);
         let test_like = |r: &DatasetEntry| {
-            r.mode == Mode::Fly
+            r.mode == FlightMode::Fly
                 && r.difficulty == Difficulty::Challenging
                 && TEST_SETS.contains(&r.set.as_str())
         };
@@ -131,7 +131,9 @@ fn candidates(m: &DatasetManifest) -> Vec<&DatasetEntry> {
                 .recordings
                 .iter()
                 .filter(|r| {
-                    r.mode == Mode::Fly && r.difficulty == Difficulty::Challenging && r.set == *set
+                    r.mode == FlightMode::Fly
+                        && r.difficulty == Difficulty::Challenging
+                        && r.set == *set
                 })
                 .collect();
             v.sort_by_key(|r| natural_key(&r.name));
@@ -265,9 +267,9 @@ mod tests {
                     set: set.into(),
                     difficulty,
                     mode: if set.starts_with("h-") {
-                        Mode::Hover
+                        FlightMode::Hover
                     } else {
-                        Mode::Fly
+                        FlightMode::Fly
                     },
                 });
             }
@@ -311,7 +313,7 @@ mod tests {
             recordings: m
                 .recordings
                 .iter()
-                .filter(|r| r.mode == Mode::Hover)
+                .filter(|r| r.mode == FlightMode::Hover)
                 .cloned()
                 .collect(),
         };

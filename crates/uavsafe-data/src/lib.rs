@@ -34,7 +34,9 @@ pub use error::DataError;
 pub use frame_dataset::{CacheConfig, CacheDtype, FrameDataset, Sample};
 pub use label::Label;
 pub use merged::{Merged, SensorItem};
-pub use meta::{Difficulty, Mode, RadarSummary, RecordingMeta};
+#[allow(deprecated)]
+pub use meta::Mode;
+pub use meta::{Difficulty, FlightMode, RadarSummary, RecordingMeta};
 pub use recording::Recording;
 pub use tensor::{TensorBuilder, TensorSpec};
 pub use writer::RecordingWriter;

@@ -10,17 +10,32 @@ use crate::error::DataError;
 /// The recording folder format this crate reads and writes.
 pub const FORMAT_VERSION: u32 = 1;
 
-/// Hover or fly acquisition (paper Table II).
+/// How the drone moves during an acquisition (paper Table II: h = hover, f = fly); the
+/// simulator flies by the same type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Mode {
-    /// The drone hovers with light movements.
+pub enum FlightMode {
+    /// The drone hovers in place with light movements.
     Hover,
-    /// The drone flies straight.
+    /// The drone flies straight forward, slowly.
     Fly,
 }
 
-/// Background difficulty (paper Table II).
+impl FlightMode {
+    /// `"hover"` or `"fly"` (its spelling in `recording.toml`).
+    pub fn name(self) -> &'static str {
+        match self {
+            FlightMode::Hover => "hover",
+            FlightMode::Fly => "fly",
+        }
+    }
+}
+
+/// The old name of [`FlightMode`], kept for one release.
+#[deprecated(note = "renamed FlightMode (one name with the simulator's)")]
+pub type Mode = FlightMode;
+
+/// Background difficulty (paper Table II); the simulator's acquisition table uses the same type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Difficulty {
@@ -74,7 +89,7 @@ pub struct RecordingMeta {
     /// Background difficulty.
     pub difficulty: Difficulty,
     /// Hover or fly.
-    pub mode: Mode,
+    pub mode: FlightMode,
     /// Walking subject id (0 when unknown or nobody).
     pub subject: u32,
     /// Simulator seed (0 for real recordings).
@@ -97,7 +112,7 @@ pub struct RecordingMeta {
 
 impl RecordingMeta {
     /// A meta with the DAVIS346 / paper defaults and the given name, set and mode.
-    pub fn new(name: &str, set: &str, mode: Mode, difficulty: Difficulty) -> Self {
+    pub fn new(name: &str, set: &str, mode: FlightMode, difficulty: Difficulty) -> Self {
         RecordingMeta {
             format_version: FORMAT_VERSION,
             name: name.to_string(),
@@ -182,7 +197,7 @@ mod tests {
     fn a_name_that_leaves_its_folder_is_an_error_naming_the_file() {
         let d = tempfile::tempdir().unwrap();
         let p = d.path().join("recording.toml");
-        let mut m = RecordingMeta::new("x", "h-wall", Mode::Hover, Difficulty::Easy);
+        let mut m = RecordingMeta::new("x", "h-wall", FlightMode::Hover, Difficulty::Easy);
         m.name = "../../outside".into();
         std::fs::write(&p, m.to_toml()).unwrap();
         let err = RecordingMeta::load(&p).unwrap_err().to_string();
@@ -194,8 +209,12 @@ mod tests {
 
     #[test]
     fn toml_round_trip_keeps_every_field() {
-        let mut m =
-            RecordingMeta::new("f-aisles-1", "f-aisles", Mode::Fly, Difficulty::Challenging);
+        let mut m = RecordingMeta::new(
+            "f-aisles-1",
+            "f-aisles",
+            FlightMode::Fly,
+            Difficulty::Challenging,
+        );
         m.conditions.push("low-light".into());
         m.extra
             .insert("rig".into(), toml::Value::String("hovergames".into()));
@@ -209,7 +228,7 @@ mod tests {
     fn wrong_version_is_an_error_naming_the_file() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("recording.toml");
-        let mut m = RecordingMeta::new("a", "h-wall", Mode::Hover, Difficulty::Easy);
+        let mut m = RecordingMeta::new("a", "h-wall", FlightMode::Hover, Difficulty::Easy);
         m.format_version = 2;
         std::fs::write(&p, m.to_toml()).unwrap();
         let e = RecordingMeta::load(&p).unwrap_err().to_string();

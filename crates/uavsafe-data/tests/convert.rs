@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use uavsafe_data::convert::{AltimeterClock, ConvertOptions, convert};
-use uavsafe_data::{Difficulty, Mode, Recording, RecordingMeta};
+use uavsafe_data::{Difficulty, FlightMode, Recording, RecordingMeta};
 use uavsafe_sensors::aedat::{AedatWriter, Compression, StreamKind, StreamSpec};
 use uavsafe_sensors::ti_uart::UartOptions;
 use uavsafe_sensors::{Event, Frame, PixelFormat, Trigger};
@@ -22,7 +22,12 @@ fn shared(rel: &str) -> Option<PathBuf> {
 
 fn opts() -> ConvertOptions {
     ConvertOptions {
-        meta: RecordingMeta::new("real-1", "f-aisles", Mode::Fly, Difficulty::Challenging),
+        meta: RecordingMeta::new(
+            "real-1",
+            "f-aisles",
+            FlightMode::Fly,
+            Difficulty::Challenging,
+        ),
         uart: UartOptions::default(),
         altimeter_clock: AltimeterClock::Dv,
         yolo_labels: None,

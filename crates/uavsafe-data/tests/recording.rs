@@ -8,7 +8,7 @@ use uavsafe_data::frame_dataset::{CacheConfig, CacheDtype, FrameDataset};
 use uavsafe_data::recording::{ALTIMETER_FILE, LABELS_FILE, RADAR_FILE};
 use uavsafe_data::tensor::TensorSpec;
 use uavsafe_data::{
-    Difficulty, Label, Mode, Recording, RecordingMeta, RecordingWriter, SensorItem,
+    Difficulty, FlightMode, Label, Recording, RecordingMeta, RecordingWriter, SensorItem,
 };
 use uavsafe_sensors::{Detection, Event, Frame, Imu, PixelFormat};
 
@@ -30,7 +30,7 @@ fn frame(t_us: i64, v: u8) -> Frame {
 /// A recording: frames every 33.3 ms from 20 ms, events every 100 µs at a pixel moving right,
 /// one detection per 33.3 ms, altimeter at 20 Hz, every frame labelled.
 fn write_recording(dir: &Path, radar: bool) {
-    let meta = RecordingMeta::new("h-wall-1", "h-wall", Mode::Hover, Difficulty::Easy);
+    let meta = RecordingMeta::new("h-wall-1", "h-wall", FlightMode::Hover, Difficulty::Easy);
     let mut w = RecordingWriter::create(dir, &meta).unwrap();
     let t_end = 20_000 + PERIOD * FRAMES as i64;
     let mut k = 0;
@@ -149,7 +149,7 @@ fn names(dir: &Path) -> Vec<String> {
 fn an_unfinished_recording_never_appears_under_its_name() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path().join("rec");
-    let meta = RecordingMeta::new("rec", "h-wall", Mode::Hover, Difficulty::Easy);
+    let meta = RecordingMeta::new("rec", "h-wall", FlightMode::Hover, Difficulty::Easy);
     let mut w = RecordingWriter::create(&dir, &meta).unwrap();
     w.write_altitude(0, 1.0).unwrap();
     // While it is written, the folder lives under a hidden temporary name.
@@ -196,7 +196,7 @@ fn an_unfinished_recording_never_appears_under_its_name() {
 #[test]
 fn writer_rejects_out_of_order_rows_and_bad_boxes() {
     let d = tempfile::tempdir().unwrap();
-    let meta = RecordingMeta::new("rec", "h-wall", Mode::Hover, Difficulty::Easy);
+    let meta = RecordingMeta::new("rec", "h-wall", FlightMode::Hover, Difficulty::Easy);
     let mut w = RecordingWriter::create(&d.path().join("rec"), &meta).unwrap();
     w.write_altitude(100, 1.0).unwrap();
     let e = w.write_altitude(50, 1.0).unwrap_err().to_string();

@@ -8,7 +8,7 @@ use uavsafe_data::altimeter::Altimeter;
 use uavsafe_data::convert::{AltimeterClock, ConvertOptions, convert};
 use uavsafe_data::packet_index::PacketIndex;
 use uavsafe_data::tables::{AltitudeSample, read_altimeter};
-use uavsafe_data::{Difficulty, Mode, RecordingMeta};
+use uavsafe_data::{Difficulty, FlightMode, RecordingMeta};
 use uavsafe_sensors::Event;
 use uavsafe_sensors::aedat::{AedatWriter, Compression, StreamKind, StreamSpec};
 use uavsafe_sensors::ti_uart::UartOptions;
@@ -50,7 +50,7 @@ fn aedat(path: &Path, packets: &[Vec<Event>]) -> Vec<u64> {
 
 fn opts(clock: AltimeterClock) -> ConvertOptions {
     ConvertOptions {
-        meta: RecordingMeta::new("wrap-1", "f-aisles", Mode::Fly, Difficulty::Easy),
+        meta: RecordingMeta::new("wrap-1", "f-aisles", FlightMode::Fly, Difficulty::Easy),
         uart: UartOptions::default(),
         altimeter_clock: clock,
         yolo_labels: None,

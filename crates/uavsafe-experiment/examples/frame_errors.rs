@@ -90,7 +90,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .filter(|(a, b)| **a > 0.0 || **b > 0.0);
             rows.push(Row {
                 present: s.present,
-                presence: p.presence,
+                presence: p.score,
                 iou: uavsafe_eval::iou(p.bbox, t) as f32,
                 truth: t,
                 pred: p.bbox,

@@ -21,6 +21,10 @@ use crate::latency::LatencyStats;
 use crate::replay::{LiveFrame, LiveItem, LiveStream, Replay};
 
 /// The model's answer for one frame: box (x1, y1, x2, y2) in [0, 1] and presence probability.
+///
+/// It means what `uavsafe_eval::Prediction` means (`presence` is its `score`) and adds nothing;
+/// it stays a type of its own because this crate runs on the drone and does not depend on the
+/// metrics and plotting crate, whose plotters/font stack the on-board binary has no use for.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Inference {
     /// Box.

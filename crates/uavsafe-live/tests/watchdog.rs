@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use uavsafe_data::meta::{Difficulty, Mode, RecordingMeta};
+use uavsafe_data::meta::{Difficulty, FlightMode, RecordingMeta};
 use uavsafe_data::tables::AltitudeSample;
 use uavsafe_data::writer::RecordingWriter;
 use uavsafe_data::{Recording, SensorItem, TensorSpec};
@@ -134,7 +134,7 @@ fn det(t_us: i64, k: i64) -> Detection {
 /// An empty recording folder with the test camera (the replay takes the camera, the radar rate
 /// and the duration from it); with `rig`, the rig's streams written into it.
 fn recording(dir: &Path, rig: Option<&Rig>) -> Recording {
-    let mut meta = RecordingMeta::new("rig", "test", Mode::Hover, Difficulty::Easy);
+    let mut meta = RecordingMeta::new("rig", "test", FlightMode::Hover, Difficulty::Easy);
     meta.intrinsics.width = W;
     meta.intrinsics.height = H;
     meta.intrinsics.cx = W as f64 / 2.0;

@@ -11,8 +11,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{NnError, Result};
 
-/// Channel ranges of the three modalities in T: RGB, DVS, radar.
-pub const MODALITY_CHANNELS: [std::ops::Range<usize>; 3] = [0..3, 3..5, 5..6];
+/// Channel ranges of the three modalities in T (RGB, DVS, radar): the data crate's, which builds T.
+pub use uavsafe_data::tensor::MODALITY_CHANNELS;
 
 /// Probabilities p = (RGB, DVS, radar) of BlackIn as trained in the paper.
 pub const BLACKIN_P: [f32; 3] = [0.3, 0.09, 0.0];

@@ -8,14 +8,9 @@ use crate::model::{INPUT_CHANNELS, Model};
 use crate::sample::TrainSample;
 use crate::train::{input_tensor, stack};
 
-/// The model's answer for one frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Prediction {
-    /// (x1, y1, x2, y2) in [0, 1].
-    pub bbox: [f32; 4],
-    /// Probability that a person is present (softmax of the presence head).
-    pub presence: f32,
-}
+/// The model's answer for one frame: the metrics crate's type (one box-plus-presence type for the
+/// model, the metrics and the prediction loop); `score` is the softmax of the presence head.
+pub use uavsafe_eval::Prediction;
 
 /// Predictions for `samples`, run as one batch on the model's device (the model is put in
 /// inference mode first, so an autodiff model builds no graph).
@@ -68,8 +63,8 @@ pub fn predict_batch(model: &Model, batch: Vec<f32>, n: usize) -> Result<Vec<Pre
         .chunks(4)
         .zip(presence)
         .map(|(b, p)| Prediction {
+            score: p,
             bbox: [b[0], b[1], b[2], b[3]],
-            presence: p,
         })
         .collect())
 }

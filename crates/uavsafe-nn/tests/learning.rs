@@ -74,7 +74,7 @@ fn trained_model_beats_trivial_baselines_on_held_out_frames() {
     let base_l1: f32 =
         present.iter().map(|&i| l1(mean, test[i].bbox)).sum::<f32>() / present.len() as f32;
     let correct = (0..test.len())
-        .filter(|&i| (preds[i].presence > 0.5) == test[i].present)
+        .filter(|&i| (preds[i].score > 0.5) == test[i].present)
         .count();
     let accuracy = correct as f32 / test.len() as f32;
     let majority = present.len().max(test.len() - present.len()) as f32 / test.len() as f32;

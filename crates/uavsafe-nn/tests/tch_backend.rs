@@ -34,7 +34,7 @@ fn same_weights_give_the_same_predictions_as_flex() {
     let on = |device: Device| predict(&cfg.init(5, &device).unwrap(), &samples).unwrap();
     let (flex, tch) = (on(Device::flex()), on(Device::libtorch()));
     for (a, b) in flex.iter().zip(&tch) {
-        assert!((a.presence - b.presence).abs() < 1e-4, "{a:?} vs {b:?}");
+        assert!((a.score - b.score).abs() < 1e-4, "{a:?} vs {b:?}");
         for (p, q) in a.bbox.iter().zip(&b.bbox) {
             assert!((p - q).abs() < 1e-4, "{a:?} vs {b:?}");
         }

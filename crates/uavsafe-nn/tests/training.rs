@@ -128,9 +128,12 @@ fn checkpoint_records_the_run_and_refuses_to_overwrite() {
     assert!(names.contains(&"presence-0001".to_string()) && names.contains(&"latest".to_string()));
     let preds = predict(&model, &[data.sample(0), data.sample(1)]).unwrap();
     assert_eq!(preds.len(), 2);
-    assert!(preds.iter().all(
-        |p| (0.0..=1.0).contains(&p.presence) && p.bbox.iter().all(|v| (0.0..=1.0).contains(v))
-    ));
+    assert!(
+        preds
+            .iter()
+            .all(|p| (0.0..=1.0).contains(&p.score)
+                && p.bbox.iter().all(|v| (0.0..=1.0).contains(v)))
+    );
 
     let err = train(&cfg, &data, None, dir.path(), "abc123", &mut quiet)
         .unwrap_err()

@@ -46,13 +46,6 @@ impl Predictor for Model {
     }
 
     fn predict(&mut self, batch: &[f32], n: usize) -> Result<Vec<Prediction>, PipelineError> {
-        let preds = uavsafe_nn::predict_batch(self, batch.to_vec(), n)?;
-        Ok(preds
-            .into_iter()
-            .map(|p| Prediction {
-                score: p.presence,
-                bbox: p.bbox,
-            })
-            .collect())
+        Ok(uavsafe_nn::predict_batch(self, batch.to_vec(), n)?)
     }
 }

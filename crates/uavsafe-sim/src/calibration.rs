@@ -12,7 +12,7 @@
 
 use std::path::Path;
 
-use uavsafe_data::{Difficulty, Mode, RecordingMeta};
+use uavsafe_data::{Difficulty, FlightMode, RecordingMeta};
 use uavsafe_sensors::{Detection, Event, Frame, Imu, Trigger};
 
 use crate::acquisition::{self, AcquisitionStats, Setup};
@@ -222,7 +222,7 @@ pub fn simulate_calibration(
 ) -> Result<AcquisitionStats, SimError> {
     let hold_s = opts.calibration_hold_s;
     let n = (HEIGHTS_M.len() * SPOTS_M.len()) as f64;
-    let mut meta = RecordingMeta::new(NAME, NAME, Mode::Hover, Difficulty::Easy);
+    let mut meta = RecordingMeta::new(NAME, NAME, FlightMode::Hover, Difficulty::Easy);
     meta.background = "empty hall, corner reflector".into();
     meta.seed = opts.seed;
     meta.duration_s = hold_s * n;

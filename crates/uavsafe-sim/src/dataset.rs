@@ -17,11 +17,10 @@ use uavsafe_sensors::{Detection, Event, Frame, Imu, Trigger};
 use crate::acquisition::{self, AcquisitionSpec, AcquisitionStats, Setup, SimConfig};
 use crate::calibration;
 use crate::condition::Condition;
-use crate::drone::FlightMode;
 use crate::error::SimError;
 use crate::labels::FrameLabel;
 use crate::sink::RecordingSink;
-use crate::table::{self, Difficulty};
+use crate::table;
 
 /// Options of [`simulate_dataset`].
 #[derive(Debug, Clone, PartialEq)]
@@ -178,16 +177,7 @@ impl RecordingSink for WriterSink {
 
 /// The `recording.toml` of an acquisition.
 pub fn meta_for(spec: &AcquisitionSpec, opts: &SimOptions) -> RecordingMeta {
-    let mode = match spec.mode {
-        FlightMode::Hover => uavsafe_data::Mode::Hover,
-        FlightMode::Fly => uavsafe_data::Mode::Fly,
-    };
-    let difficulty = match spec.difficulty {
-        Difficulty::Easy => uavsafe_data::Difficulty::Easy,
-        Difficulty::Medium => uavsafe_data::Difficulty::Medium,
-        Difficulty::Challenging => uavsafe_data::Difficulty::Challenging,
-    };
-    let mut m = RecordingMeta::new(&spec.name, &spec.set, mode, difficulty);
+    let mut m = RecordingMeta::new(&spec.name, &spec.set, spec.mode, spec.difficulty);
     m.background = spec.background.name().to_string();
     m.subject = spec.subject as u32;
     m.seed = spec.seed;

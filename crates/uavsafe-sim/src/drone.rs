@@ -6,29 +6,11 @@ use std::f64::consts::TAU;
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
 use crate::geom::{Mat3, V3, add, scale};
 
-/// How the drone moves during an acquisition (paper Table II: h = hover, f = fly).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum FlightMode {
-    /// Hover in place with light movements.
-    Hover,
-    /// Fly straight forward slowly.
-    Fly,
-}
-
-impl FlightMode {
-    /// `"hover"` or `"fly"`.
-    pub fn name(self) -> &'static str {
-        match self {
-            FlightMode::Hover => "hover",
-            FlightMode::Fly => "fly",
-        }
-    }
-}
+/// How the drone moves during an acquisition: the data crate's type (one name for both).
+pub use uavsafe_data::FlightMode;
 
 /// `amp · sin(ω t + φ)`.
 #[derive(Debug, Clone, Copy, PartialEq)]

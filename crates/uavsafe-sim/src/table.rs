@@ -2,23 +2,12 @@
 //! each with its background, difficulty, flight mode and walking subject (1–6), and a seed derived
 //! from the dataset seed and the acquisition's name.
 
-use serde::{Deserialize, Serialize};
-
 use crate::acquisition::AcquisitionSpec;
 use crate::drone::FlightMode;
 use crate::scene::Background;
 
-/// Background difficulty (paper Table II).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Difficulty {
-    /// Plain background.
-    Easy,
-    /// Some furniture.
-    Medium,
-    /// Cluttered aisles.
-    Challenging,
-}
+/// Background difficulty (paper Table II): the data crate's type (one name for both).
+pub use uavsafe_data::Difficulty;
 
 /// The ten sets: (mode, background, difficulty, number of captures).
 pub const SETS: [(FlightMode, Background, Difficulty, usize); 10] = [

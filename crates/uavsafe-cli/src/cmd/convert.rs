@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use uavsafe_data::convert::{AltimeterClock, ConvertOptions, convert};
-use uavsafe_data::{Difficulty, Mode, RecordingMeta};
+use uavsafe_data::{Difficulty, FlightMode, RecordingMeta};
 use uavsafe_sensors::ti_uart::UartOptions;
 
 /// Arguments of `uavsafe convert`.
@@ -88,8 +88,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .map_or("recording".into(), |n| n.to_string_lossy().into_owned())
     });
     let mode = match args.mode {
-        ModeArg::Hover => Mode::Hover,
-        ModeArg::Fly => Mode::Fly,
+        ModeArg::Hover => FlightMode::Hover,
+        ModeArg::Fly => FlightMode::Fly,
     };
     let difficulty = match args.difficulty {
         DifficultyArg::Easy => Difficulty::Easy,

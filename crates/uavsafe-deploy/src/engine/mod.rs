@@ -25,7 +25,11 @@ pub const PRESENCE_OUTPUT: &str = "presence";
 /// Intra-op threads of the ONNX engines unless told otherwise.
 pub const DEFAULT_THREADS: usize = 2;
 
-/// What an engine gives for a batch.
+/// What an engine gives for a batch, in the exported graph's output layout: the `box` output as
+/// one row per sample and the present column of `presence`. Per sample it means what
+/// [`uavsafe_eval::Prediction`] means ([`EngineOutput::predictions`] gives those); it stays its own
+/// type because it is the whole batch column by column, which is what the engines fill and what
+/// the export and int8 checks compare, output by output, against their references.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EngineOutput {
     /// Per sample: box (x1, y1, x2, y2), each in [0, 1].
