@@ -2,7 +2,7 @@
 in the int8 models given, against the float model, on the same frames.
 
 Usage: python scripts/int8_layer_error.py FLOAT.onnx FRAMES.npy INT8.onnx [INT8.onnx ...]
-  FRAMES.npy: float32 NHWC [N, H, W, 6] (what `uavsafe export --int8 --calib-npy` writes).
+  FRAMES.npy: float32 NHWC [N, H, W, 6] (what `uavsafe export --int8 --int8-npy` writes).
 Prints one row per tensor of the float graph that every model still has (by name): the max
 absolute difference from float, relative to the float tensor's max |value|, per int8 model.
 Needs onnx and onnxruntime (the test venv: $HOME/.cache/uavsafe/venv).

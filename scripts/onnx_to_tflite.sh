@@ -4,7 +4,7 @@
 #
 # Usage: scripts/onnx_to_tflite.sh MODEL.onnx OUT_DIR [CALIB.npy]
 #   CALIB.npy: calibration frames, float32 NHWC [N, H, W, 6] in [0, 1]
-#              (uavsafe export --calib DATA --calib-npy CALIB.npy writes them).
+#              (uavsafe export --int8 --int8-data DATA --int8-npy CALIB.npy writes them).
 #   Without it onnx2tf writes the float32/float16 .tflite files only.
 # The venv is $HOME/.cache/uavsafe/onnx2tf-venv (made on first use; needs PyPI).
 # The TFLite input is NHWC [1, H, W, 6] (onnx2tf transposes the NCHW input); the outputs are the
