@@ -42,6 +42,11 @@ pub(crate) enum Message<'a, P> {
     Progress(usize, &'a P),
 }
 
+/// A task: `task(i, progress)` runs task `i`, reporting through `progress`, which answers
+/// `Break` once the run is stopping.
+pub(crate) type Task<'a, T, P> =
+    dyn Fn(usize, &mut dyn FnMut(&P) -> ControlFlow<()>) -> Result<T, ExperimentError> + Sync + 'a;
+
 /// What a worker sends the calling thread.
 enum WorkerMessage<T, P> {
     Started(usize),
@@ -61,9 +66,7 @@ pub(crate) fn run_tasks<T, P>(
     tasks: usize,
     (workers, threads): (usize, usize),
     on_worker: &(dyn Fn() + Sync),
-    task: &(
-         dyn Fn(usize, &mut dyn FnMut(&P) -> ControlFlow<()>) -> Result<T, ExperimentError> + Sync
-     ),
+    task: &Task<'_, T, P>,
     on_message: &mut dyn FnMut(Message<'_, P>) -> ControlFlow<()>,
 ) -> Result<Vec<T>, ExperimentError>
 where
