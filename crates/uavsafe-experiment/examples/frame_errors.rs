@@ -60,7 +60,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let step: usize = a.get(3).map_or(Ok(2), |s| s.parse())?;
     let (m, state) = load_model_with_state(&model, &Device::flex())?;
     let scratch = std::env::temp_dir().join(format!("uavsafe-frame-errors-{}", std::process::id()));
-    let (_, ds) = open_test_dataset(&data, Some(&recs), state.config.model.height, &scratch)?;
+    let (_, ds) = open_test_dataset(
+        &data,
+        Some(&recs),
+        (state.config.model.height, state.config.model.width),
+        &scratch,
+    )?;
     let src = DatasetSource::new(&ds);
     let mut rows = Vec::new();
     let idx: Vec<usize> = (0..src.len()).step_by(step.max(1)).collect();
@@ -110,7 +115,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             };
             rows.push(Row {
                 present: s.present,
-                presence: p.presence,
+                presence: p.score,
                 iou: uavsafe_eval::iou(p.bbox, t) as f32,
                 truth: t,
                 pred: p.bbox,

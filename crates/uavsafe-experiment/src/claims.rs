@@ -6,12 +6,13 @@
 use std::collections::{BTreeMap, HashMap};
 
 use uavsafe_data::folds::Fold;
-use uavsafe_eval::report::{PrFigure, display_model, display_sensors};
+use uavsafe_eval::report::PrFigure;
 use uavsafe_eval::{Arm, BootstrapConfig, Claim, Prediction, Replicates, Results, Truth};
 
 use crate::error::ExperimentError;
+use crate::names::model_name;
 use crate::plan::{ExperimentPlan, ModelKind, TestCondition};
-use crate::runner::RunPredictions;
+use crate::runner::predict::RunPredictions;
 use crate::sensor_set::SensorSet;
 
 /// One side of a comparison: the (model, sensor set) arms whose peak F1 are averaged.
@@ -47,9 +48,9 @@ pub fn paper_claims(sets: &[SensorSet]) -> Vec<ClaimSpec> {
         name,
         what: format!(
             "{} vs {}, {}",
-            display_model(a.key()),
-            display_model(b.key()),
-            display_sensors(set.key())
+            model_name(a),
+            model_name(b),
+            set.display_name()
         ),
         paper_pct,
         a: vec![(a, set)],
@@ -147,7 +148,7 @@ impl FrameSet {
 }
 
 fn label(model: ModelKind, seed: u64, fold: &Fold) -> String {
-    format!("{}/seed-{seed}/{}", model.key(), fold.name)
+    crate::runner::layout::Layout::run_label(model, seed, &fold.name)
 }
 
 fn stale(what: &str, this: String, first: String) -> ExperimentError {
@@ -339,7 +340,7 @@ pub(crate) fn add_statistics(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runner::ConditionPredictions;
+    use crate::runner::predict::ConditionPredictions;
 
     const BOX: [f32; 4] = [0.2, 0.2, 0.6, 0.8];
     const OFF: [f32; 4] = [0.4, 0.2, 0.8, 0.8];
