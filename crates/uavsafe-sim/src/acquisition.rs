@@ -90,6 +90,25 @@ impl Default for SimConfig {
     }
 }
 
+impl SimConfig {
+    /// The default sensors behind a camera of a quarter of the DAVIS346's pixels (173×130, the
+    /// same field of view) rendered at up to 400 Hz: about 16× cheaper, for tests and quick looks.
+    pub fn quarter_resolution() -> Self {
+        SimConfig {
+            intrinsics: Intrinsics {
+                width: 173,
+                height: 130,
+                fx: 125.0,
+                fy: 125.0,
+                cx: 86.5,
+                cy: 65.0,
+            },
+            max_render_hz: 400.0,
+            ..SimConfig::default()
+        }
+    }
+}
+
 /// One acquisition of the table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AcquisitionSpec {
@@ -583,19 +602,7 @@ mod tests {
 
     #[test]
     fn frame_labels_are_the_labels_a_simulation_writes() {
-        // A quarter-resolution camera (same field of view) keeps the simulation short.
-        let cfg = SimConfig {
-            intrinsics: Intrinsics {
-                width: 173,
-                height: 130,
-                fx: 125.0,
-                fy: 125.0,
-                cx: 86.5,
-                cy: 65.0,
-            },
-            max_render_hz: 400.0,
-            ..SimConfig::default()
-        };
+        let cfg = SimConfig::quarter_resolution();
         // An acquisition whose first 1.5 s hold both classes (by the geometry labels).
         let (spec, setup, labels) = crate::table::acquisitions(3)
             .into_iter()

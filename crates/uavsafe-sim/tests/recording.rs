@@ -16,18 +16,7 @@ use uavsafe_sim::{SimConfig, SimOptions, simulate_dataset};
 
 /// A quarter-resolution camera (173×130, same field of view) to keep the test short.
 fn small_config() -> SimConfig {
-    SimConfig {
-        intrinsics: Intrinsics {
-            width: 173,
-            height: 130,
-            fx: 125.0,
-            fy: 125.0,
-            cx: 86.5,
-            cy: 65.0,
-        },
-        max_render_hz: 400.0,
-        ..SimConfig::default()
-    }
+    SimConfig::quarter_resolution()
 }
 
 fn read_all(dir: &Path) -> Vec<(String, Vec<u8>)> {

@@ -6,7 +6,6 @@
 
 use uavsafe_data::Recording;
 use uavsafe_data::clutter::ClutterConfig;
-use uavsafe_sensors::camera::Intrinsics;
 use uavsafe_sim::{SimConfig, SimOptions, simulate_dataset};
 
 /// [inside the box, outside it] detections of the person frames.
@@ -34,19 +33,7 @@ fn in_flight_the_world_goes_and_the_person_stays() {
         seed: 3,
         threads: 2,
         calibration: false,
-        // A quarter-resolution camera with the same field of view, to keep the test short.
-        config: SimConfig {
-            intrinsics: Intrinsics {
-                width: 173,
-                height: 130,
-                fx: 125.0,
-                fy: 125.0,
-                cx: 86.5,
-                cy: 65.0,
-            },
-            max_render_hz: 400.0,
-            ..SimConfig::default()
-        },
+        config: SimConfig::quarter_resolution(),
         ..SimOptions::default()
     };
     simulate_dataset(&opts, &|_| {}).unwrap();
