@@ -23,6 +23,7 @@ pub mod label;
 pub mod merged;
 pub mod meta;
 pub mod packet_index;
+pub mod prediction;
 pub mod preview;
 pub mod projection;
 pub mod recording;
@@ -39,6 +40,7 @@ pub use merged::{Merged, SensorItem};
 #[allow(deprecated)]
 pub use meta::Mode;
 pub use meta::{Difficulty, FlightMode, RadarSummary, RecordingMeta};
+pub use prediction::Prediction;
 pub use recording::Recording;
 pub use tensor::{TensorBuilder, TensorSpec};
 pub use writer::RecordingWriter;

@@ -15,17 +15,7 @@ use crate::error::EvalError;
 /// The IoU a predicted box needs with the labelled box to count as a detection (paper §V).
 pub const IOU_THRESHOLD: f64 = 0.5;
 
-/// A box (x1, y1, x2, y2): top-left and bottom-right, normalised by image width and height.
-pub type BBox = [f32; 4];
-
-/// The model's output for one frame.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Prediction {
-    /// Presence score in [0, 1] (the "present" softmax output).
-    pub score: f32,
-    /// Predicted box; an unordered box (x2 < x1 or y2 < y1) is taken as empty.
-    pub bbox: BBox,
-}
+pub use uavsafe_data::prediction::{BBox, Prediction};
 
 /// The label of one frame.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

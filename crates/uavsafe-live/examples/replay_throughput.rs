@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 
 use uavsafe_data::{Recording, TensorSpec};
-use uavsafe_live::{DetectOptions, Inference, detect};
+use uavsafe_live::{DetectOptions, Prediction, detect};
 use uavsafe_sim::dataset::{SimOptions, simulate_recording};
 use uavsafe_sim::table;
 
@@ -46,9 +46,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "none",
         &opts,
         |t| {
-            Ok(Inference {
+            Ok(Prediction {
+                score: t[0],
                 bbox: [0.0, 0.0, 1.0, 1.0],
-                presence: t[0],
             })
         },
         |_, _| Ok(()),

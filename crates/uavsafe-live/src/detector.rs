@@ -13,25 +13,12 @@ use std::time::Instant;
 
 use serde::Serialize;
 use uavsafe_data::projection::RadarProjector;
-use uavsafe_data::{Recording, TensorSpec};
+use uavsafe_data::{Prediction, Recording, TensorSpec};
 
 use crate::error::LiveError;
 use crate::health::{Fault, FaultKind, HealthConfig, Modality};
 use crate::latency::LatencyStats;
 use crate::replay::{LiveFrame, LiveItem, LiveStream, Replay};
-
-/// The model's answer for one frame: box (x1, y1, x2, y2) in [0, 1] and presence probability.
-///
-/// It means what `uavsafe_eval::Prediction` means (`presence` is its `score`) and adds nothing;
-/// it stays a type of its own because this crate runs on the drone and does not depend on the
-/// metrics and plotting crate, whose plotters/font stack the on-board binary has no use for.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Inference {
-    /// Box.
-    pub bbox: [f32; 4],
-    /// Probability that a person is present.
-    pub presence: f32,
-}
 
 /// Options of [`detect`].
 #[derive(Debug, Clone, PartialEq)]
@@ -144,13 +131,13 @@ fn key(f: &Fault) -> String {
 }
 
 /// Runs live detection over `rec`. `infer` gets T (6·H·W, CHW, failed modalities zeroed) and
-/// returns the model's answer; `on_frame` sees each result with its frame (for JSON lines, GIFs),
+/// returns the model's answer (its presence probability as `score`); `on_frame` sees each result with its frame (for JSON lines, GIFs),
 /// whose `tensor` is then the one the model saw (zeroed where the monitor said).
 pub fn detect(
     rec: &Recording,
     engine: &str,
     opts: &DetectOptions,
-    mut infer: impl FnMut(&[f32]) -> Result<Inference, String>,
+    mut infer: impl FnMut(&[f32]) -> Result<Prediction, String>,
     mut on_frame: impl FnMut(&FrameResult, &LiveFrame) -> Result<(), LiveError>,
 ) -> Result<DetectSummary, LiveError> {
     if opts.loops == 0 {
@@ -203,19 +190,19 @@ pub fn detect(
                 message,
             })?;
             let inf_s = t1.elapsed().as_secs_f64();
-            let out = if !out.presence.is_finite() || out.bbox.iter().any(|v| !v.is_finite()) {
+            let out = if !out.score.is_finite() || out.bbox.iter().any(|v| !v.is_finite()) {
                 non_finite += 1;
                 f.health.push_zeroing(Fault {
                     modality: Modality::Model,
                     kind: FaultKind::NonFinite,
                     reason: format!(
                         "non-finite output (box {:?}, presence {}): no answer for this frame",
-                        out.bbox, out.presence
+                        out.bbox, out.score
                     ),
                 });
-                Inference {
+                Prediction {
+                    score: 0.0,
                     bbox: [0.0; 4],
-                    presence: 0.0,
                 }
             } else {
                 out
@@ -244,8 +231,8 @@ pub fn detect(
                 missing: f.missing,
                 t_us: f.frame.t_us,
                 bbox: out.bbox,
-                presence: out.presence,
-                present: out.presence >= opts.threshold,
+                presence: out.score,
+                present: out.score >= opts.threshold,
                 degraded: f.health.degraded(),
                 faults: f.health.faults.clone(),
                 latency_ms: pre_ms + inf_ms,

@@ -18,8 +18,9 @@ pub mod latency;
 pub mod replay;
 pub mod watchdog;
 
-pub use detector::{DetectOptions, DetectSummary, FrameResult, Inference, detect};
+pub use detector::{DetectOptions, DetectSummary, FrameResult, detect};
 pub use error::LiveError;
 pub use health::{Fault, FaultKind, HealthConfig, HealthMonitor, HealthReport, Modality, Zeroing};
 pub use replay::{LiveFrame, LiveItem, LiveStream, LiveTensorizer, Replay};
+pub use uavsafe_data::Prediction;
 pub use watchdog::Watchdog;

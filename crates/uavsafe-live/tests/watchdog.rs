@@ -12,7 +12,7 @@ use uavsafe_data::writer::RecordingWriter;
 use uavsafe_data::{Recording, SensorItem, TensorSpec};
 use uavsafe_live::health::{FaultKind, HealthConfig, Modality};
 use uavsafe_live::replay::{LiveFrame, LiveItem, Replay};
-use uavsafe_live::{DetectOptions, Inference, LiveError, detect};
+use uavsafe_live::{DetectOptions, LiveError, Prediction, detect};
 use uavsafe_sensors::{Detection, Event, Frame, PixelFormat, Trigger};
 
 const W: u32 = 32;
@@ -510,9 +510,9 @@ fn a_non_finite_model_output_marks_its_frame_and_the_run_goes_on() {
         },
         |_| {
             n += 1;
-            Ok(Inference {
+            Ok(Prediction {
+                score: if n == 9 { f32::INFINITY } else { 0.7 },
                 bbox: [0.1, 0.2, 0.3, if n == 6 { f32::NAN } else { 0.4 }],
-                presence: if n == 9 { f32::INFINITY } else { 0.7 },
             })
         },
         |r, _| {

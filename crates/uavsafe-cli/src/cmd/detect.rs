@@ -10,7 +10,7 @@ use serde::Serialize;
 use uavsafe_data::{Calibration, Recording, TensorSpec};
 use uavsafe_deploy::engine::{EngineKind, open_engine};
 use uavsafe_live::annotate::GifAnnotator;
-use uavsafe_live::{DetectOptions, FrameResult, HealthConfig, Inference, detect};
+use uavsafe_live::{DetectOptions, FrameResult, HealthConfig, Prediction, detect};
 
 /// Arguments of `uavsafe detect`.
 #[derive(clap::Args)]
@@ -161,9 +161,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .infer(t, 1)
                 .map_err(|e| format!("{:#}", anyhow::Error::from(e)))?;
             match (o.boxes.first(), o.presence.first()) {
-                (Some(b), Some(p)) => Ok(Inference {
+                (Some(b), Some(p)) => Ok(Prediction {
+                    score: *p,
                     bbox: *b,
-                    presence: *p,
                 }),
                 _ => Err("engine returned no sample".to_string()),
             }
