@@ -1,12 +1,10 @@
 //! Random access into an AEDAT 4.0 file: one streaming pass records where each packet starts and
-//! ends (through a byte-counting reader under [`AedatReader`]) and what it holds; later any packet
+//! ends (as [`AedatReader`] reports it) and what it holds; later any packet
 //! is decoded alone by feeding the reader the file header followed by that packet's bytes.
 
-use std::cell::Cell;
 use std::fs::File;
-use std::io::{BufReader, Cursor, Read, Seek, SeekFrom};
+use std::io::{Cursor, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
-use std::rc::Rc;
 
 use uavsafe_sensors::aedat::{AedatReader, Packet, StreamKind};
 
@@ -48,30 +46,11 @@ pub struct PacketIndex {
     max_event_span: i64,
 }
 
-struct Counting<R> {
-    inner: R,
-    pos: Rc<Cell<u64>>,
-}
-
-impl<R: Read> Read for Counting<R> {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        let n = self.inner.read(buf)?;
-        self.pos.set(self.pos.get() + n as u64);
-        Ok(n)
-    }
-}
-
 impl PacketIndex {
     /// Builds the index in one pass over `path`.
     pub fn build(path: &Path) -> Result<Self, DataError> {
-        let file = File::open(path).map_err(|e| DataError::io(path, e))?;
-        let pos = Rc::new(Cell::new(0u64));
-        let counting = Counting {
-            inner: BufReader::with_capacity(1 << 16, file),
-            pos: pos.clone(),
-        };
-        let mut reader = AedatReader::from_reader(counting, path.display().to_string())?;
-        let header_len = pos.get();
+        let mut reader = AedatReader::open(path)?;
+        let header_len = reader.packet_offset();
         let first = |kind| {
             reader
                 .streams()
@@ -82,10 +61,11 @@ impl PacketIndex {
         let (ev_id, fr_id) = (first(StreamKind::Events), first(StreamKind::Frames));
         let mut frames = Vec::new();
         let mut events = Vec::new();
-        let mut start = header_len;
-        for p in reader.by_ref() {
+        // Not `for p in reader.by_ref()`: the loop asks the reader where each packet was.
+        #[allow(clippy::while_let_on_iterator)]
+        while let Some(p) = reader.next() {
             let p = p?;
-            let end = pos.get();
+            let (start, end) = (reader.packet_offset(), reader.packet_end());
             let span = |t_first, t_last| PacketRef {
                 offset: start,
                 len: end - start,
@@ -124,7 +104,6 @@ impl PacketIndex {
                 }
                 _ => {}
             }
-            start = end;
         }
         let mut header = vec![0u8; header_len as usize];
         let mut f = File::open(path).map_err(|e| DataError::io(path, e))?;
@@ -157,7 +136,8 @@ impl PacketIndex {
             .map_err(|e| DataError::io(&self.path, e))?;
         let src = Cursor::new(&self.header[..]).chain(f.take(p.len));
         let name = format!("{} (packet at byte {})", self.path.display(), p.offset);
-        let mut reader = AedatReader::from_reader(src, name.clone())?;
+        // One packet: nothing to read ahead.
+        let mut reader = AedatReader::from_reader(src, name.clone())?.with_read_ahead(0);
         match reader.next() {
             Some(r) => Ok(r?),
             None => Err(DataError::parse(

@@ -1,5 +1,7 @@
 //! AEDAT 4.0 decode rate of this crate's reader against the `aedat` crate 1.3.3 (the Rust AEDAT4
-//! decoder a user would otherwise pick), on the real DAVIS346 test recording, one core.
+//! decoder a user would otherwise pick), on the real DAVIS346 test recording. Our reader decodes the
+//! packets it reads ahead on rayon's threads (all cores unless `RAYON_NUM_THREADS` says otherwise);
+//! the `aedat` crate decodes on one.
 //!
 //! Two measurements: (1) the whole file (decompression of every packet + decoding events, frames,
 //! IMU, triggers), (2) event packets only (verify + decode the decompressed EVTS flatbuffers
@@ -146,8 +148,9 @@ fn main() {
         rate(t, || aedat_events(&bufs)),
     );
     println!(
-        "summary ({n_events} events in {} event packets, one core):",
-        bufs.len()
+        "summary ({n_events} events in {} event packets; uavsafe on {} rayon threads, aedat on one):",
+        bufs.len(),
+        rayon::current_num_threads()
     );
     println!(
         "  whole file:    uavsafe {:8.2} M events/s   aedat 1.3.3 {:8.2} M events/s   ratio {:.2}x",

@@ -37,8 +37,30 @@ fn file() -> (Vec<u8>, Vec<usize>) {
     (bytes, offs)
 }
 
+/// Every packet and error of `bytes`, read ahead and decoded in parallel; checked to be what one
+/// packet at a time gives, in the same order with the same offsets.
 fn read_all(bytes: &[u8]) -> Result<Vec<Result<Packet, AedatError>>, AedatError> {
-    Ok(AedatReader::from_reader(bytes, "bad.aedat4")?.collect())
+    let spans = |r: AedatReader<&[u8]>| {
+        let mut r = r;
+        let mut out = Vec::new();
+        #[allow(clippy::while_let_on_iterator)]
+        while let Some(p) = r.next() {
+            out.push((p, r.packet_offset(), r.packet_end()));
+        }
+        out
+    };
+    let ahead = spans(AedatReader::from_reader(bytes, "bad.aedat4")?);
+    let single = spans(AedatReader::from_reader(bytes, "bad.aedat4")?.with_read_ahead(0));
+    let shown = |v: &[(Result<Packet, AedatError>, u64, u64)]| -> Vec<String> {
+        v.iter()
+            .map(|(p, a, b)| match p {
+                Ok(p) => format!("{p:?} {a} {b}"),
+                Err(e) => format!("{e} {a} {b}"),
+            })
+            .collect()
+    };
+    assert_eq!(shown(&ahead), shown(&single));
+    Ok(ahead.into_iter().map(|(p, _, _)| p).collect())
 }
 
 fn first_err(bytes: &[u8]) -> String {

@@ -35,6 +35,29 @@ fn header_describes_the_davis346_streams() {
 }
 
 #[test]
+fn read_ahead_gives_the_packets_and_spans_of_one_at_a_time() {
+    let read = |r: AedatReader<_>| {
+        let mut r = r;
+        let mut out = Vec::new();
+        #[allow(clippy::while_let_on_iterator)]
+        while let Some(p) = r.next() {
+            out.push((p.unwrap(), r.packet_offset(), r.packet_end()));
+        }
+        (out, r.data_table_position())
+    };
+    let (ahead, dtp) = read(AedatReader::open(FILE).unwrap());
+    let (single, _) = read(AedatReader::open(FILE).unwrap().with_read_ahead(0));
+    assert_eq!(ahead.len(), 708);
+    assert!(ahead == single);
+    // The spans tile the file from the end of the header to the file data table.
+    for w in ahead.windows(2) {
+        assert_eq!(w[0].2, w[1].1);
+    }
+    let size = std::fs::metadata(FILE).unwrap().len();
+    assert_eq!(ahead.last().unwrap().2, dtp.unwrap_or(size));
+}
+
+#[test]
 fn matches_the_aedat_crate_packet_by_packet() {
     let ours = AedatReader::open(FILE).unwrap();
     let theirs = ::aedat::base::Decoder::new_from_file(FILE).unwrap();

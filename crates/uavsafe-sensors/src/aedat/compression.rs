@@ -3,6 +3,7 @@
 use std::io::{Read, Write};
 
 use super::AedatError;
+use super::lz4_frame::{FrameError, Lz4Frames};
 
 /// The largest decompressed packet accepted, whatever its compressed size (a 4K BGRA frame is
 /// 33 MB; DV's event packets are a few hundred KB).
@@ -82,22 +83,23 @@ impl Compression {
     }
 }
 
-/// Decompresses `input`, a compressed size-prefixed flatbuffer, into `out`: exactly the 4-byte
-/// prefix plus the bytes it says follow (anything after is ignored, as DV does). `offset` is the
-/// payload's file offset, for errors.
+/// Decompresses `input`, a compressed size-prefixed flatbuffer, into `out` and returns its length
+/// `n`: exactly the 4-byte prefix plus the bytes it says follow, in `out[..n]` (anything after is
+/// ignored, as DV does). `out` only grows, so a buffer reused across packets is not zeroed for
+/// each; its bytes past `n` are garbage. `offset` is the payload's file offset, for errors.
 ///
-/// Memory: `out` is sized once, to what the prefix says, and only after the prefix is checked
-/// against [`Compression::max_decompressed`] of the compressed size the file gives, so a forged
-/// prefix cannot make the reader allocate more than the format allows for that packet (and never
-/// more than [`MAX_PACKET_BYTES`]).
+/// Memory: `out` grows only as far as [`Compression::max_decompressed`] of the compressed size
+/// the file gives allows (LZ4: plus nothing; a block is decoded into at most that room), and the
+/// prefix is checked against the same bound before the rest is read, so a forged prefix or block
+/// cannot make the reader allocate more than the format allows for that packet (and never more
+/// than [`MAX_PACKET_BYTES`]).
 pub(crate) fn decompress(
     c: Compression,
     input: &[u8],
     out: &mut Vec<u8>,
     file: &str,
     offset: u64,
-) -> Result<(), AedatError> {
-    out.clear();
+) -> Result<usize, AedatError> {
     let err = |source| AedatError::Decompress {
         file: file.to_string(),
         offset,
@@ -105,33 +107,15 @@ pub(crate) fn decompress(
         source,
     };
     let cap = c.max_decompressed(input.len() as u64);
-    let mut reader: Box<dyn Read + '_> = match c {
-        Compression::None => Box::new(input),
-        Compression::Lz4 | Compression::Lz4High => {
-            Box::new(lz4_flex::frame::FrameDecoder::new(input))
-        }
-        Compression::Zstd => {
-            let mut d = zstd::stream::read::Decoder::with_buffer(input).map_err(err)?;
-            // The decoder's window is the other allocation a frame header chooses: no larger
-            // than the packet may be, but at least 8 MiB (2^23, the window of every level up
-            // to 19 when the encoder is not told the size, as a streaming encoder is not).
-            let log = (64 - cap.saturating_sub(1).leading_zeros()).clamp(ZSTD_MIN_WINDOW_LOG, 27);
-            d.window_log_max(log).map_err(err)?;
-            Box::new(d)
-        }
-    };
-    let mut prefix = [0u8; 4];
-    let got = read_full(&mut reader, &mut prefix).map_err(err)?;
-    if got < 4 {
-        return Err(AedatError::format(
+    let too_short = |got: usize| {
+        AedatError::format(
             file,
             offset,
             format!("a size-prefixed flatbuffer, the packet decompresses to only {got} bytes"),
-        ));
-    }
-    let claimed = u32::from_le_bytes(prefix) as u64 + 4;
-    if claimed > cap {
-        return Err(AedatError::format(
+        )
+    };
+    let too_big = |claimed: u64| {
+        AedatError::format(
             file,
             offset,
             format!(
@@ -142,23 +126,79 @@ pub(crate) fn decompress(
                 c.dv_name(),
                 c.max_ratio()
             ),
-        ));
-    }
-    out.resize(claimed as usize, 0);
-    out[..4].copy_from_slice(&prefix);
-    let got = read_full(&mut reader, &mut out[4..]).map_err(err)?;
-    if got + 4 < out.len() {
-        return Err(AedatError::format(
+        )
+    };
+    let too_few = |claimed: u64, got: usize| {
+        AedatError::format(
             file,
             offset,
             format!(
                 "{claimed} bytes decompressed, as the flatbuffer size prefix says; the packet \
-                 decompresses to {}",
-                got + 4
+                 decompresses to {got}"
             ),
-        ));
+        )
+    };
+    let prefix_of = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64 + 4;
+    if matches!(c, Compression::Lz4 | Compression::Lz4High) {
+        let lz4_err = |e: FrameError| err(std::io::Error::new(std::io::ErrorKind::InvalidData, e));
+        let mut frames = Lz4Frames::new(input);
+        let (mut pos, mut claimed) = (0usize, None);
+        loop {
+            if let Some(n) = claimed
+                && pos >= n
+            {
+                frames.finish(out, pos).map_err(lz4_err)?;
+                break;
+            }
+            match frames.next_block(out, pos, cap as usize).map_err(lz4_err)? {
+                Some(p) => pos = p,
+                None => break,
+            }
+            if claimed.is_none() && pos >= 4 {
+                let n = prefix_of(&out[..4]);
+                if n > cap {
+                    return Err(too_big(n));
+                }
+                claimed = Some(n as usize);
+            }
+        }
+        return match claimed {
+            None => Err(too_short(pos)),
+            Some(n) if pos < n => Err(too_few(n as u64, pos)),
+            Some(n) => Ok(n),
+        };
     }
-    Ok(())
+    let mut reader: Box<dyn Read + '_> = match c {
+        Compression::Zstd => {
+            let mut d = zstd::stream::read::Decoder::with_buffer(input).map_err(err)?;
+            // The decoder's window is the other allocation a frame header chooses: no larger
+            // than the packet may be, but at least 8 MiB (2^23, the window of every level up
+            // to 19 when the encoder is not told the size, as a streaming encoder is not).
+            let log = (64 - cap.saturating_sub(1).leading_zeros()).clamp(ZSTD_MIN_WINDOW_LOG, 27);
+            d.window_log_max(log).map_err(err)?;
+            Box::new(d)
+        }
+        _ => Box::new(input),
+    };
+    let mut prefix = [0u8; 4];
+    let got = read_full(&mut reader, &mut prefix).map_err(err)?;
+    if got < 4 {
+        return Err(too_short(got));
+    }
+    let claimed = prefix_of(&prefix);
+    if claimed > cap {
+        return Err(too_big(claimed));
+    }
+    let n = claimed as usize;
+    if out.len() < n {
+        out.resize(n, 0);
+    }
+    out[..4].copy_from_slice(&prefix);
+    let got = read_full(&mut reader, &mut out[4..n]).map_err(err)?;
+    if got + 4 < n {
+        return Err(too_few(claimed, got + 4));
+    }
+    Ok(n)
 }
 
 /// Reads until `buf` is full or the input ends; returns the bytes read.

@@ -12,6 +12,7 @@
 mod compression;
 mod error;
 mod info;
+mod lz4_frame;
 mod reader;
 mod schema;
 mod writer;

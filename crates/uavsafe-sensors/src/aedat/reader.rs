@@ -1,5 +1,6 @@
 //! Streaming AEDAT 4.0 reader: header, then one packet in memory at a time.
 
+use std::collections::VecDeque;
 use std::fs::File;
 use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
@@ -10,6 +11,7 @@ use super::schema::{
 };
 use super::{AedatError, Compression, MAGIC, Packet, StreamInfo, StreamKind, info};
 use crate::types::{Event, Frame, Imu, PixelFormat, Trigger};
+use rayon::prelude::*;
 
 /// The largest IOHeader accepted (the info node XML of a few streams is a few KiB).
 const MAX_HEADER_BYTES: u64 = 16 << 20;
@@ -19,6 +21,10 @@ const MAX_HEADER_BYTES: u64 = 16 << 20;
 /// Reading stops at the file data table (when the header gives its position) or at the end of
 /// the input. After a framing error (truncation, bad packet size) the iterator ends; after an
 /// error inside one packet (a flatbuffer that does not verify, a bad field) it goes on with the next.
+///
+/// The reader reads up to [`DEFAULT_READ_AHEAD`] compressed bytes of packets ahead (see
+/// [`AedatReader::with_read_ahead`]) and decompresses and decodes them on rayon's threads; the
+/// packets, their offsets and their errors come out in file order, as one at a time would give them.
 pub struct AedatReader<R> {
     inner: R,
     name: String,
@@ -27,9 +33,38 @@ pub struct AedatReader<R> {
     compression: Compression,
     data_table_position: Option<u64>,
     streams: Vec<StreamInfo>,
-    raw: Vec<u8>,
-    buf: Vec<u8>,
+    /// The 8-byte packet header being read.
+    head: Vec<u8>,
     finished: bool,
+    packet_end: u64,
+    read_ahead: usize,
+    /// A packet header read but left for the next batch: (offset, stream, size).
+    peeked: Option<(u64, i32, usize)>,
+    /// Decoded packets not yet returned: (header offset, end offset, packet).
+    ready: VecDeque<(u64, u64, Result<Packet, AedatError>)>,
+    /// The framing error that ended the last batch, returned after its packets.
+    pending: Option<AedatError>,
+    /// Payload buffers to reuse.
+    spare: Vec<Vec<u8>>,
+}
+
+/// A packet read from the input but not yet decompressed and decoded.
+struct RawPacket {
+    at: u64,
+    stream: i32,
+    raw: Vec<u8>,
+}
+
+/// How many compressed bytes [`AedatReader`] reads ahead by default and decodes in parallel.
+pub const DEFAULT_READ_AHEAD: usize = 1 << 20;
+/// The most packets one batch holds (DV's event packets are a few KiB).
+const MAX_BATCH: usize = 256;
+/// A decompression buffer larger than this is freed after its packet rather than kept.
+const KEEP_SCRATCH: usize = 16 << 20;
+
+thread_local! {
+    /// Each thread's decompression buffer (grow-only, so not zeroed for every packet).
+    static SCRATCH: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 impl AedatReader<BufReader<File>> {
@@ -147,9 +182,14 @@ impl<R: Read> AedatReader<R> {
             compression,
             data_table_position,
             streams,
-            raw: Vec::new(),
-            buf: Vec::new(),
+            head: Vec::new(),
             finished: false,
+            packet_end: data_start,
+            read_ahead: DEFAULT_READ_AHEAD,
+            peeked: None,
+            ready: VecDeque::new(),
+            pending: None,
+            spare: Vec::new(),
         })
     }
 
@@ -179,38 +219,135 @@ impl<R: Read> AedatReader<R> {
         self.packet_at
     }
 
-    fn fail(&mut self, offset: u64, expected: String) -> Option<Result<Packet, AedatError>> {
-        self.finished = true;
-        Some(Err(AedatError::format(&self.name, offset, expected)))
+    /// Byte offset just past the packet returned last (its header offset plus 8 plus its size):
+    /// with [`AedatReader::packet_offset`], the packet's span in the file, whatever the reader has
+    /// read ahead.
+    pub fn packet_end(&self) -> u64 {
+        self.packet_end
+    }
+
+    /// Reads up to `bytes` compressed bytes of packets ahead (at least one packet) and decodes them
+    /// in parallel; 0 reads and decodes one packet at a time, for an input that is a live stream.
+    pub fn with_read_ahead(mut self, bytes: usize) -> Self {
+        self.read_ahead = bytes;
+        self
     }
 
     fn next_packet(&mut self) -> Option<Result<Packet, AedatError>> {
+        if self.ready.is_empty() && self.pending.is_none() && !self.finished {
+            self.read_batch();
+        }
+        if let Some((at, end, p)) = self.ready.pop_front() {
+            self.packet_at = at;
+            self.packet_end = end;
+            return Some(p);
+        }
+        self.pending.take().map(Err)
+    }
+
+    /// Reads packets up to the read-ahead, and while the sum of their decompressed bounds stays
+    /// within [`MAX_PACKET_BYTES`] (a packet that would pass either waits for the next batch, unless
+    /// it is the first), then decodes them, in parallel when there are several.
+    fn read_batch(&mut self) {
+        let mut batch: Vec<RawPacket> = Vec::new();
+        let (mut bytes, mut bound) = (0usize, 0u64);
+        loop {
+            let header = match self.peeked.take() {
+                Some(h) => Ok(Some(h)),
+                None => self.read_header(),
+            };
+            let (at, stream, size) = match header {
+                Ok(Some(h)) => h,
+                Ok(None) => break,
+                Err(e) => {
+                    self.pending = Some(e);
+                    break;
+                }
+            };
+            // The batch's decompressed bound stays that of one packet (at most
+            // MAX_PACKET_BYTES), whatever the compression's ratio.
+            let b = self.compression.max_decompressed(size as u64);
+            if !batch.is_empty() && (bytes + size > self.read_ahead || bound + b > MAX_PACKET_BYTES)
+            {
+                self.peeked = Some((at, stream, size));
+                break;
+            }
+            match self.read_payload(at, stream, size) {
+                Ok(p) => {
+                    bytes += size;
+                    bound += b;
+                    batch.push(p);
+                }
+                Err(e) => {
+                    self.pending = Some(e);
+                    break;
+                }
+            }
+            if bytes >= self.read_ahead || batch.len() >= MAX_BATCH {
+                break;
+            }
+        }
+        let (streams, c, name) = (&self.streams[..], self.compression, self.name.as_str());
+        let decode = |p: &RawPacket| {
+            let r = SCRATCH.with_borrow_mut(|buf| {
+                let r = decode_packet(streams, c, name, p.stream, p.at + 8, &p.raw, buf);
+                if buf.len() > KEEP_SCRATCH {
+                    *buf = Vec::new();
+                }
+                r
+            });
+            (p.at, p.at + 8 + p.raw.len() as u64, r)
+        };
+        if batch.len() > 1 && rayon::current_num_threads() > 1 {
+            let mut done = Vec::with_capacity(batch.len());
+            batch.par_iter().map(decode).collect_into_vec(&mut done);
+            self.ready.extend(done);
+        } else {
+            self.ready.extend(batch.iter().map(decode));
+        }
+        self.spare.extend(
+            batch
+                .into_iter()
+                .map(|p| p.raw)
+                .filter(|r| r.capacity() <= KEEP_SCRATCH),
+        );
+    }
+
+    /// Reads the next 8-byte packet header: `(offset, stream, size)`, or `None` at the end of the
+    /// packets. Every framing error ends the reader.
+    fn read_header(&mut self) -> Result<Option<(u64, i32, usize)>, AedatError> {
         if self.finished {
-            return None;
+            return Ok(None);
         }
         let at = self.pos;
+        let fail = |s: &mut Self, offset: u64, expected: String| {
+            s.finished = true;
+            Err(AedatError::format(&s.name, offset, expected))
+        };
         if let Some(dtp) = self.data_table_position {
             if at == dtp {
                 self.finished = true;
-                return None;
+                return Ok(None);
             }
             if at > dtp {
-                return self.fail(
+                return fail(
+                    self,
                     at,
                     format!("packets to end exactly at the file data table (byte {dtp})"),
                 );
             }
         }
-        let got = match read_up_to(&mut self.inner, 8, &mut self.raw) {
+        let got = match read_up_to(&mut self.inner, 8, &mut self.head) {
             Ok(g) => g,
             Err(e) => {
                 self.finished = true;
-                return Some(Err(AedatError::io(&self.name, at, e)));
+                return Err(AedatError::io(&self.name, at, e));
             }
         };
         if got == 0 {
             if let Some(dtp) = self.data_table_position {
-                return self.fail(
+                return fail(
+                    self,
                     at,
                     format!(
                         "a packet header; the file ends before the file data table at byte {dtp}"
@@ -218,20 +355,23 @@ impl<R: Read> AedatReader<R> {
                 );
             }
             self.finished = true;
-            return None;
+            return Ok(None);
         }
         if got < 8 {
-            return self.fail(
+            return fail(
+                self,
                 at,
                 format!(
                     "an 8-byte packet header (stream id, size), the file ends after {got} bytes"
                 ),
             );
         }
-        let stream = i32::from_le_bytes([self.raw[0], self.raw[1], self.raw[2], self.raw[3]]);
-        let size = i32::from_le_bytes([self.raw[4], self.raw[5], self.raw[6], self.raw[7]]);
+        let h = &self.head;
+        let stream = i32::from_le_bytes([h[0], h[1], h[2], h[3]]);
+        let size = i32::from_le_bytes([h[4], h[5], h[6], h[7]]);
         if size <= 0 || size as u64 > MAX_PACKET_BYTES {
-            return self.fail(
+            return fail(
+                self,
                 at + 4,
                 format!("a packet size of 1..={MAX_PACKET_BYTES} bytes, found {size}"),
             );
@@ -240,7 +380,8 @@ impl<R: Read> AedatReader<R> {
         if let Some(dtp) = self.data_table_position
             && payload_at + size as u64 > dtp
         {
-            return self.fail(
+            return fail(
+                self,
                 at + 4,
                 format!(
                     "a packet that ends before the file data table at byte {dtp}; its size {size} reaches byte {}",
@@ -248,198 +389,209 @@ impl<R: Read> AedatReader<R> {
                 ),
             );
         }
-        let got = match read_up_to(&mut self.inner, size as u64, &mut self.raw) {
+        Ok(Some((at, stream, size as usize)))
+    }
+
+    /// Reads the payload of the packet whose header [`Self::read_header`] gave.
+    fn read_payload(&mut self, at: u64, stream: i32, size: usize) -> Result<RawPacket, AedatError> {
+        let payload_at = at + 8;
+        let mut raw = self.spare.pop().unwrap_or_default();
+        let got = match read_up_to(&mut self.inner, size as u64, &mut raw) {
             Ok(g) => g,
             Err(e) => {
                 self.finished = true;
-                return Some(Err(AedatError::io(&self.name, payload_at, e)));
+                return Err(AedatError::io(&self.name, payload_at, e));
             }
         };
-        if got < size as usize {
-            return self.fail(
+        if got < size {
+            self.finished = true;
+            return Err(AedatError::format(
+                &self.name,
                 payload_at,
                 format!(
                     "a packet payload of {size} bytes (stream {stream}), the file ends after {got}"
                 ),
-            );
+            ));
         }
         self.pos = payload_at + size as u64;
-        self.packet_at = at;
-        Some(self.decode(stream, payload_at))
+        Ok(RawPacket { at, stream, raw })
     }
+}
 
-    fn decode(&mut self, stream: i32, at: u64) -> Result<Packet, AedatError> {
-        let name = self.name.as_str();
-        let info = self
-            .streams
-            .iter()
-            .find(|s| s.id == stream)
-            .ok_or_else(|| {
-                AedatError::format(
+/// Decompresses and decodes the payload `raw` (at file offset `at`) of a packet of `stream`,
+/// with `buf` as the decompression buffer.
+fn decode_packet(
+    streams: &[StreamInfo],
+    compression: Compression,
+    name: &str,
+    stream: i32,
+    at: u64,
+    raw: &[u8],
+    buf: &mut Vec<u8>,
+) -> Result<Packet, AedatError> {
+    let info = streams.iter().find(|s| s.id == stream).ok_or_else(|| {
+        AedatError::format(
+            name,
+            at - 8,
+            format!(
+                "a stream id declared in the header ({:?}), found {stream}",
+                streams.iter().map(|s| s.id).collect::<Vec<_>>()
+            ),
+        )
+    })?;
+    let n = decompress(compression, raw, buf, name, at)?;
+    let buf = &buf[..n];
+    let ident = info.type_identifier.as_str();
+    if buf.len() < 8 {
+        return Err(AedatError::format(
+            name,
+            at,
+            format!(
+                "a size-prefixed {ident} flatbuffer, found only {} bytes",
+                buf.len()
+            ),
+        ));
+    }
+    let prefix = u32::from_le_bytes([buf[0], buf[1], buf[2], buf[3]]) as usize;
+    if prefix + 4 > buf.len() {
+        return Err(AedatError::format(
+            name,
+            at,
+            format!(
+                "a flatbuffer size prefix of at most {} (the decompressed packet), found {prefix}",
+                buf.len() - 4
+            ),
+        ));
+    }
+    let buf = &buf[..prefix + 4];
+    if ident.len() == 4 && buf.get(8..12) != Some(ident.as_bytes()) {
+        return Err(AedatError::format(
+            name,
+            at,
+            format!(
+                "a packet with file identifier {ident} (stream {stream}), found {:?}",
+                String::from_utf8_lossy(buf.get(8..12).unwrap_or(&[]))
+            ),
+        ));
+    }
+    let fb_err = |source: flatbuffers::InvalidFlatbuffer| AedatError::Flatbuffer {
+        file: name.to_string(),
+        offset: at,
+        what: format!("{ident} packet"),
+        source: Box::new(source),
+    };
+    match info.kind {
+        StreamKind::Events => {
+            let p = schema::verified::<EventPacket>(buf).map_err(fb_err)?;
+            let (bytes, n) = p.elements();
+            let mut events = Vec::new();
+            let (neg, max_x, max_y) = decode_events(bytes, n, &mut events);
+            if neg < 0 {
+                return Err(AedatError::format(
                     name,
-                    at - 8,
+                    at,
+                    "events with non-negative x and y",
+                ));
+            }
+            if let Some((w, h)) = info.size
+                && !events.is_empty()
+                && (max_x >= w || max_y >= h)
+            {
+                return Err(AedatError::format(
+                    name,
+                    at,
                     format!(
-                        "a stream id declared in the header ({:?}), found {stream}",
-                        self.streams.iter().map(|s| s.id).collect::<Vec<_>>()
+                        "events inside the stream's {w}x{h} pixels, found x up to {max_x}, y up to {max_y}"
                     ),
-                )
-            })?;
-        decompress(self.compression, &self.raw, &mut self.buf, name, at)?;
-        let buf = &self.buf[..];
-        let ident = info.type_identifier.as_str();
-        if buf.len() < 8 {
-            return Err(AedatError::format(
-                name,
-                at,
-                format!(
-                    "a size-prefixed {ident} flatbuffer, found only {} bytes",
-                    buf.len()
-                ),
-            ));
+                ));
+            }
+            Ok(Packet::Events { stream, events })
         }
-        let prefix = u32::from_le_bytes([buf[0], buf[1], buf[2], buf[3]]) as usize;
-        if prefix + 4 > buf.len() {
-            return Err(AedatError::format(
-                name,
-                at,
-                format!(
-                    "a flatbuffer size prefix of at most {} (the decompressed packet), found {prefix}",
-                    buf.len() - 4
-                ),
-            ));
-        }
-        let buf = &buf[..prefix + 4];
-        if ident.len() == 4 && buf.get(8..12) != Some(ident.as_bytes()) {
-            return Err(AedatError::format(
-                name,
-                at,
-                format!(
-                    "a packet with file identifier {ident} (stream {stream}), found {:?}",
-                    String::from_utf8_lossy(buf.get(8..12).unwrap_or(&[]))
-                ),
-            ));
-        }
-        let fb_err = |source: flatbuffers::InvalidFlatbuffer| AedatError::Flatbuffer {
-            file: name.to_string(),
-            offset: at,
-            what: format!("{ident} packet"),
-            source: Box::new(source),
-        };
-        match info.kind {
-            StreamKind::Events => {
-                let p = schema::verified::<EventPacket>(buf).map_err(fb_err)?;
-                let (bytes, n) = p.elements();
-                let mut events = Vec::new();
-                let (neg, max_x, max_y) = decode_events(bytes, n, &mut events);
-                if neg < 0 {
+        StreamKind::Frames => {
+            let f = schema::verified::<FrameTable>(buf).map_err(fb_err)?;
+            let format = match f.format() {
+                0 => PixelFormat::Gray,
+                16 => PixelFormat::Bgr,
+                24 => PixelFormat::Bgra,
+                other => {
                     return Err(AedatError::format(
                         name,
                         at,
-                        "events with non-negative x and y",
+                        format!("a frame format of 0 (GRAY), 16 (BGR) or 24 (BGRA), found {other}"),
                     ));
                 }
-                if let Some((w, h)) = info.size
-                    && !events.is_empty()
-                    && (max_x >= w || max_y >= h)
-                {
-                    return Err(AedatError::format(
-                        name,
-                        at,
-                        format!(
-                            "events inside the stream's {w}x{h} pixels, found x up to {max_x}, y up to {max_y}"
-                        ),
-                    ));
-                }
-                Ok(Packet::Events { stream, events })
+            };
+            let (w, h) = (f.size_x(), f.size_y());
+            if w < 0 || h < 0 {
+                return Err(AedatError::format(
+                    name,
+                    at,
+                    format!("a non-negative frame size, found {w}x{h}"),
+                ));
             }
-            StreamKind::Frames => {
-                let f = schema::verified::<FrameTable>(buf).map_err(fb_err)?;
-                let format = match f.format() {
-                    0 => PixelFormat::Gray,
-                    16 => PixelFormat::Bgr,
-                    24 => PixelFormat::Bgra,
-                    other => {
-                        return Err(AedatError::format(
-                            name,
-                            at,
-                            format!(
-                                "a frame format of 0 (GRAY), 16 (BGR) or 24 (BGRA), found {other}"
-                            ),
-                        ));
-                    }
-                };
-                let (w, h) = (f.size_x(), f.size_y());
-                if w < 0 || h < 0 {
-                    return Err(AedatError::format(
-                        name,
-                        at,
-                        format!("a non-negative frame size, found {w}x{h}"),
-                    ));
-                }
-                let px = f.pixels();
-                let need = w as usize * h as usize * format.channels();
-                if px.len() != need {
-                    return Err(AedatError::format(
-                        name,
-                        at,
-                        format!(
-                            "{need} pixel bytes for a {w}x{h} {format:?} frame, found {}",
-                            px.len()
-                        ),
-                    ));
-                }
-                Ok(Packet::Frame {
-                    stream,
-                    frame: Frame {
-                        t_us: f.timestamp(),
-                        exposure_begin_us: f.exposure_begin(),
-                        exposure_end_us: f.exposure_end(),
-                        width: w as u16,
-                        height: h as u16,
-                        format,
-                        pixels: px.to_vec(),
-                    },
-                })
+            let px = f.pixels();
+            let need = w as usize * h as usize * format.channels();
+            if px.len() != need {
+                return Err(AedatError::format(
+                    name,
+                    at,
+                    format!(
+                        "{need} pixel bytes for a {w}x{h} {format:?} frame, found {}",
+                        px.len()
+                    ),
+                ));
             }
-            StreamKind::Imu => {
-                let p = schema::verified::<ImuPacket>(buf).map_err(fb_err)?;
-                let samples = p
-                    .elements()
-                    .map(|v| {
-                        v.iter()
-                            .map(|s| Imu {
-                                t_us: s.timestamp(),
-                                temperature_c: s.value(1),
-                                accel_g: [s.value(2), s.value(3), s.value(4)],
-                                gyro_dps: [s.value(5), s.value(6), s.value(7)],
-                                mag_ut: [s.value(8), s.value(9), s.value(10)],
-                            })
-                            .collect()
-                    })
-                    .unwrap_or_default();
-                Ok(Packet::Imu { stream, samples })
-            }
-            StreamKind::Triggers => {
-                let p = schema::verified::<TriggerPacket>(buf).map_err(fb_err)?;
-                let triggers = p
-                    .elements()
-                    .map(|v| {
-                        v.iter()
-                            .map(|t| Trigger {
-                                t_us: t.timestamp(),
-                                source: t.source(),
-                            })
-                            .collect()
-                    })
-                    .unwrap_or_default();
-                Ok(Packet::Triggers { stream, triggers })
-            }
-            StreamKind::Other => Ok(Packet::Other {
+            Ok(Packet::Frame {
                 stream,
-                type_identifier: info.type_identifier.clone(),
-                bytes: buf.to_vec(),
-            }),
+                frame: Frame {
+                    t_us: f.timestamp(),
+                    exposure_begin_us: f.exposure_begin(),
+                    exposure_end_us: f.exposure_end(),
+                    width: w as u16,
+                    height: h as u16,
+                    format,
+                    pixels: px.to_vec(),
+                },
+            })
         }
+        StreamKind::Imu => {
+            let p = schema::verified::<ImuPacket>(buf).map_err(fb_err)?;
+            let samples = p
+                .elements()
+                .map(|v| {
+                    v.iter()
+                        .map(|s| Imu {
+                            t_us: s.timestamp(),
+                            temperature_c: s.value(1),
+                            accel_g: [s.value(2), s.value(3), s.value(4)],
+                            gyro_dps: [s.value(5), s.value(6), s.value(7)],
+                            mag_ut: [s.value(8), s.value(9), s.value(10)],
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            Ok(Packet::Imu { stream, samples })
+        }
+        StreamKind::Triggers => {
+            let p = schema::verified::<TriggerPacket>(buf).map_err(fb_err)?;
+            let triggers = p
+                .elements()
+                .map(|v| {
+                    v.iter()
+                        .map(|t| Trigger {
+                            t_us: t.timestamp(),
+                            source: t.source(),
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            Ok(Packet::Triggers { stream, triggers })
+        }
+        StreamKind::Other => Ok(Packet::Other {
+            stream,
+            type_identifier: info.type_identifier.clone(),
+            bytes: buf.to_vec(),
+        }),
     }
 }
 
@@ -538,7 +690,8 @@ pub fn read_data_table(path: impl AsRef<Path>) -> Result<Option<Vec<DataTableEnt
     read_up_to(&mut f, MAX_PACKET_BYTES + 1, &mut raw)
         .map_err(|e| AedatError::io(&name, dtp, e))?;
     let mut buf = Vec::new();
-    decompress(compression, &raw, &mut buf, &name, dtp)?;
+    let n = decompress(compression, &raw, &mut buf, &name, dtp)?;
+    buf.truncate(n);
     // 12 bytes: size prefix, root offset, identifier (buffer_has_identifier asserts as much).
     if buf.len() < 12 || !flatbuffers::buffer_has_identifier(&buf, "FTAB", true) {
         return Err(AedatError::format(
