@@ -2,7 +2,6 @@
 //! real-time factor at 30 FPS; the range–Doppler step is compared with numpy (via UAVSAFE_PYTHON).
 
 use std::hint::black_box;
-use std::io::Write;
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -11,8 +10,7 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use uavsafe_radar::{
-    AdcCube, Detector, DetectorConfig, RadarParams, RangeDopplerProcessor, Scatterer, Window,
-    synthesize,
+    Detector, DetectorConfig, RadarParams, RangeDopplerProcessor, Scatterer, Window, synthesize,
 };
 
 /// `n` scatterers in front of the radar: 0.5–9 m, ±60° azimuth, ±20° elevation, ±3 m/s.
@@ -111,26 +109,6 @@ fn bench(c: &mut Criterion) {
     compare_with_numpy(&p);
 }
 
-/// Writes `cube` as a complex64 `.npy` (chirps × antennas × samples).
-fn write_npy(path: &PathBuf, cube: &AdcCube) {
-    let mut h = format!(
-        "{{'descr': '<c8', 'fortran_order': False, 'shape': ({}, {}, {}), }}",
-        cube.chirps, cube.antennas, cube.samples
-    );
-    while (10 + h.len() + 1) % 64 != 0 {
-        h.push(' ');
-    }
-    h.push('\n');
-    let mut f = std::fs::File::create(path).unwrap();
-    f.write_all(b"\x93NUMPY\x01\x00").unwrap();
-    f.write_all(&(h.len() as u16).to_le_bytes()).unwrap();
-    f.write_all(h.as_bytes()).unwrap();
-    for z in &cube.data {
-        f.write_all(&z.re.to_le_bytes()).unwrap();
-        f.write_all(&z.im.to_le_bytes()).unwrap();
-    }
-}
-
 fn compare_with_numpy(p: &RadarParams) {
     let cube = synthesize(p, &scene(100, 3), &mut ChaCha8Rng::seed_from_u64(3));
     let mut proc =
@@ -149,7 +127,7 @@ fn compare_with_numpy(p: &RadarParams) {
     let dir = std::env::temp_dir().join(format!("uavsafe-radar-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("cube.npy");
-    write_npy(&path, &cube);
+    std::fs::write(&path, uavsafe_radar::npy::cube_npy_bytes(&cube)).unwrap();
     let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/numpy_rd.py");
     let out = Command::new(python).arg(script).arg(&path).output();
     let _ = std::fs::remove_dir_all(&dir);

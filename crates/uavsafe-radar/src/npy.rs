@@ -1,5 +1,6 @@
-//! A minimal reader for NumPy `.npy` files (format 1.0–3.0, little-endian, C order) and the decoding
-//! of the OpenRadar ADC capture (DESIGN.md §9) into an [`AdcCube`].
+//! A minimal reader for NumPy `.npy` files (format 1.0–3.0, little-endian, C order), the decoding
+//! of the OpenRadar ADC capture (DESIGN.md §9) into an [`AdcCube`], and the writing of a cube as
+//! complex64 `.npy` for the NumPy and OpenRadar peers.
 
 use std::path::{Path, PathBuf};
 
@@ -25,6 +26,29 @@ fn err(path: &Path, offset: usize, expected: impl Into<String>) -> RadarError {
         offset: offset as u64,
         expected: expected.into(),
     }
+}
+
+/// `cube` as the bytes of a format-1.0 `.npy` file of dtype `<c8`, shape (chirps, antennas,
+/// samples), the layout `np.load` gives NumPy and OpenRadar.
+pub fn cube_npy_bytes(cube: &AdcCube) -> Vec<u8> {
+    let mut h = format!(
+        "{{'descr': '<c8', 'fortran_order': False, 'shape': ({}, {}, {}), }}",
+        cube.chirps, cube.antennas, cube.samples
+    );
+    // The header (magic, version, length, dict, newline) is padded to a multiple of 64 bytes.
+    while (10 + h.len() + 1) % 64 != 0 {
+        h.push(' ');
+    }
+    h.push('\n');
+    let mut out = Vec::with_capacity(10 + h.len() + 8 * cube.data.len());
+    out.extend_from_slice(b"\x93NUMPY\x01\x00");
+    out.extend_from_slice(&(h.len() as u16).to_le_bytes());
+    out.extend_from_slice(h.as_bytes());
+    for z in &cube.data {
+        out.extend_from_slice(&z.re.to_le_bytes());
+        out.extend_from_slice(&z.im.to_le_bytes());
+    }
+    out
 }
 
 /// Reads a `.npy` file of dtype `<c16`, `<c8`, `<f8`, `<f4`, `<i2` or `<u2`.
@@ -214,6 +238,21 @@ mod tests {
         b.extend(h.as_bytes());
         b.extend(payload);
         b
+    }
+
+    #[test]
+    fn a_written_cube_reads_back_as_numpy_lays_it_out() {
+        let mut cube = AdcCube::zeros(3, 2, 5);
+        for (i, z) in cube.data.iter_mut().enumerate() {
+            *z = Complex32::new(i as f32, -(i as f32) / 4.0);
+        }
+        let bytes = cube_npy_bytes(&cube);
+        // The 1.0 format's header is padded so that the data starts 64-byte aligned.
+        assert_eq!((bytes.len() - 8 * 30) % 64, 0);
+        let a = parse_npy(&bytes, Path::new("cube.npy")).unwrap();
+        assert_eq!((a.descr.as_str(), &a.shape[..]), ("<c8", &[3, 2, 5][..]));
+        // C order: the element [chirp 2][antenna 1][sample 4] is the last one.
+        assert_eq!(a.data[2 * 10 + 5 + 4], Complex64::new(29.0, -7.25));
     }
 
     #[test]

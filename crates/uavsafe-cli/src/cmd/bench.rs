@@ -1,4 +1,5 @@
-//! `uavsafe bench`: throughput benchmarks that print JSON (training samples/s).
+//! `uavsafe bench`: throughput benchmarks (training samples/s, inference ms/frame, and `all`, every
+//! comparison with its peer).
 
 use uavsafe_nn::{ModelConfig, TrainConfig};
 
@@ -37,6 +38,9 @@ pub enum What {
     },
     /// Inference ms/frame at batch 1: burn flex, tract and onnxruntime on the same weights.
     Infer(crate::cmd::bench_infer::Args),
+    /// Every speed comparison with its peer in one run (simulation, AEDAT4, event frames,
+    /// range–Doppler, training, inference, live detect): a table, or JSON.
+    All(crate::cmd::bench_all::Args),
 }
 
 /// Runs the subcommand.
@@ -79,6 +83,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
         }
         What::Infer(a) => crate::cmd::bench_infer::run(a)?,
+        What::All(a) => crate::cmd::bench_all::run(a)?,
     }
     Ok(())
 }

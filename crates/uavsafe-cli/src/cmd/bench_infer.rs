@@ -42,16 +42,25 @@ struct Output {
     ratios: Vec<(String, f64)>,
 }
 
-fn torch_timing(python: &Path, args: &Args, h: usize, w: usize) -> anyhow::Result<EngineTiming> {
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../bench/torch_infer.py");
+/// PyTorch eager's ms/frame at batch 1 (bench/torch_infer.py under `python`).
+pub(crate) fn torch_timing(
+    python: &Path,
+    iters: usize,
+    warmup: usize,
+    h: usize,
+    w: usize,
+) -> anyhow::Result<EngineTiming> {
+    // Carried in the binary, so that an installed `uavsafe` runs it from anywhere.
+    let script = include_str!("../../../../bench/torch_infer.py");
     let out = Command::new(python)
+        .arg("-c")
         .arg(script)
         .args(["--height", &h.to_string(), "--width", &w.to_string()])
         .args([
             "--iters",
-            &args.iters.to_string(),
+            &iters.to_string(),
             "--warmup",
-            &args.warmup.to_string(),
+            &warmup.to_string(),
         ])
         .args([
             "--threads",
@@ -61,18 +70,18 @@ fn torch_timing(python: &Path, args: &Args, h: usize, w: usize) -> anyhow::Resul
         .with_context(|| format!("running {}", python.display()))?;
     anyhow::ensure!(
         out.status.success(),
-        "{script} failed: {}",
+        "bench/torch_infer.py failed: {}",
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value =
-        serde_json::from_slice(&out.stdout).with_context(|| format!("{script} printed no JSON"))?;
+        serde_json::from_slice(&out.stdout).context("bench/torch_infer.py printed no JSON")?;
     let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     Ok(EngineTiming {
         engine: "pytorch-eager".into(),
         ms_mean: f("ms_mean"),
         ms_median: f("ms_median"),
         ms_min: f("ms_min"),
-        iters: args.iters,
+        iters,
     })
 }
 
@@ -92,7 +101,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     })?;
     std::fs::remove_dir_all(&scratch).ok();
     if let Some(py) = &args.torch_python {
-        match torch_timing(py, &args, h, w) {
+        match torch_timing(py, args.iters, args.warmup, h, w) {
             Ok(t) => bench.engines.push(t),
             Err(e) => bench
                 .skipped

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod bench_all;
 pub mod bench_infer;
 pub mod calibrate;
 pub mod convert;

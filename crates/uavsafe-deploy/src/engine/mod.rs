@@ -11,7 +11,7 @@ use std::path::Path;
 use std::str::FromStr;
 
 pub use burn_engine::BurnEngine;
-pub use ort_engine::{OrtEngine, onnxruntime_library};
+pub use ort_engine::{OrtEngine, onnxruntime_library, use_python_for_onnxruntime};
 pub use tract_engine::TractEngine;
 
 use crate::error::DeployError;

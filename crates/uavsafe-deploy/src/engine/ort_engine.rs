@@ -25,8 +25,19 @@ fn ort_err(e: impl std::fmt::Display) -> DeployError {
     DeployError::OnnxRuntime(e.to_string())
 }
 
+/// A Python that the caller chose (`uavsafe bench all --python`), asked after `$UAVSAFE_PYTHON`.
+static PYTHON: OnceLock<PathBuf> = OnceLock::new();
+
+/// Makes [`onnxruntime_library`] ask `python` for the onnxruntime package when neither
+/// `$ORT_DYLIB_PATH` nor `$UAVSAFE_PYTHON` is set. Only the first call counts, and only before the
+/// first engine opens (the library is loaded once per process).
+pub fn use_python_for_onnxruntime(python: &Path) {
+    let _ = PYTHON.set(python.to_path_buf());
+}
+
 /// The onnxruntime shared library to load: `$ORT_DYLIB_PATH` if set, else the one inside the
-/// `onnxruntime` package of `$UAVSAFE_PYTHON` (or `python3`). An error that says what was tried.
+/// `onnxruntime` package of `$UAVSAFE_PYTHON` (or the Python given to
+/// [`use_python_for_onnxruntime`], or `python3`). An error that says what was tried.
 pub fn onnxruntime_library() -> Result<PathBuf, DeployError> {
     if let Some(p) = std::env::var_os("ORT_DYLIB_PATH").filter(|p| !p.is_empty()) {
         let p = PathBuf::from(p);
@@ -41,6 +52,7 @@ pub fn onnxruntime_library() -> Result<PathBuf, DeployError> {
     }
     let python = std::env::var_os("UAVSAFE_PYTHON")
         .filter(|p| !p.is_empty())
+        .or_else(|| PYTHON.get().map(|p| p.as_os_str().to_owned()))
         .unwrap_or_else(|| "python3".into());
     let script = "import onnxruntime, os; print(os.path.join(os.path.dirname(onnxruntime.__file__), 'capi'))";
     let out = Command::new(&python)

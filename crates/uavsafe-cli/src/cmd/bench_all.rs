@@ -1,0 +1,703 @@
+//! `uavsafe bench all`: every speed comparison with the peer a user would otherwise pick, in one
+//! run, as a table and as JSON. Simulation against real time; AEDAT4 decoding against the `aedat`
+//! crate, dv-processing and PyPI `aedat`; eq. 8 event frames against tonic; the range–Doppler step
+//! against NumPy and OpenRadar; a training step against PyTorch; inference against onnxruntime and
+//! PyTorch; live detection through tract against onnxruntime. A peer that is not installed is
+//! listed as skipped, with the reason.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use uavsafe_data::dvs::DvsAccumulator;
+use uavsafe_data::{Recording, TensorSpec};
+use uavsafe_deploy::bench::{EngineTiming, bench_infer, bench_model};
+use uavsafe_deploy::engine::{EngineKind, open_engine};
+use uavsafe_live::{DetectOptions, Prediction, detect};
+use uavsafe_nn::{ModelConfig, TrainConfig};
+use uavsafe_radar::{RadarParams, RangeDopplerProcessor, Scatterer, Window, synthesize};
+use uavsafe_sensors::aedat::{AedatReader, Packet};
+
+/// The Python peers (bench/peers.py), carried in the binary so that an installed `uavsafe` runs
+/// them from anywhere.
+const PEERS_PY: &str = include_str!("../../../../bench/peers.py");
+/// The PyTorch training peer (bench/torch_train.py).
+const TORCH_TRAIN_PY: &str = include_str!("../../../../bench/torch_train.py");
+
+/// Arguments of `uavsafe bench all`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// AEDAT 4.0 file to decode (default: the DVS file of the recording this command simulates).
+    #[arg(long)]
+    pub aedat: Option<PathBuf>,
+    /// A Python with the peers (numpy, dv_processing, aedat, tonic, openradar); default
+    /// $UAVSAFE_PYTHON, else ~/.cache/uavsafe/venv/bin/python where it exists.
+    #[arg(long)]
+    pub python: Option<PathBuf>,
+    /// A Python with torch, for the training and PyTorch inference peers (default: --python).
+    #[arg(long)]
+    pub torch_python: Option<PathBuf>,
+    /// Seconds of timed work per measurement (rates are taken over at least this long).
+    #[arg(long, default_value_t = 2.0)]
+    pub seconds: f64,
+    /// Also compare training at the full 6×260×346 (minutes on 2 cores, PyTorch too).
+    #[arg(long)]
+    pub full_size: bool,
+    /// Also write the JSON here (atomically).
+    #[arg(long)]
+    pub json_out: Option<PathBuf>,
+    /// Print the JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Everything one run measured.
+#[derive(Serialize)]
+struct Report {
+    /// The CPU model, from /proc/cpuinfo.
+    cpu: String,
+    /// Logical cores.
+    cores: usize,
+    /// rayon threads (simulation, AEDAT read-ahead, burn flex).
+    rayon_threads: usize,
+    /// Threads of tract and onnxruntime.
+    engine_threads: usize,
+    /// One per comparison.
+    rows: Vec<Row>,
+}
+
+/// One comparison: our figure and each peer's, in the same unit.
+#[derive(Serialize)]
+struct Row {
+    /// What is measured, on what input.
+    comparison: String,
+    /// The unit of `ours` and of every peer's value.
+    unit: String,
+    /// `true` for rates (more is faster), `false` for times.
+    higher_is_faster: bool,
+    /// Which of our implementations.
+    ours_name: String,
+    /// Our figure.
+    ours: f64,
+    /// The peers.
+    peers: Vec<Peer>,
+}
+
+/// A peer's figure, or why it was not measured.
+#[derive(Serialize)]
+struct Peer {
+    /// The peer and its version where known.
+    name: String,
+    /// Its figure, in the row's unit.
+    value: Option<f64>,
+    /// How many times faster ours is (> 1: ours is faster).
+    ours_speedup: Option<f64>,
+    /// Why it was not measured.
+    skipped: Option<String>,
+}
+
+impl Row {
+    fn new(
+        comparison: String,
+        unit: &str,
+        higher_is_faster: bool,
+        ours_name: &str,
+        ours: f64,
+    ) -> Row {
+        Row {
+            comparison,
+            unit: unit.to_string(),
+            higher_is_faster,
+            ours_name: ours_name.to_string(),
+            ours,
+            peers: Vec::new(),
+        }
+    }
+
+    fn peer(&mut self, name: &str, value: Result<f64, String>) {
+        let (value, skipped) = match value {
+            Ok(v) if v.is_finite() && v > 0.0 => (Some(v), None),
+            Ok(v) => (None, Some(format!("measured {v}, not a positive figure"))),
+            // A traceback's last line says what went wrong.
+            Err(e) => (
+                None,
+                Some(
+                    e.lines()
+                        .rev()
+                        .find(|l| !l.trim().is_empty())
+                        .unwrap_or("unknown")
+                        .trim()
+                        .to_string(),
+                ),
+            ),
+        };
+        let ours_speedup = value.map(|v| {
+            if self.higher_is_faster {
+                self.ours / v
+            } else {
+                v / self.ours
+            }
+        });
+        self.peers.push(Peer {
+            name: name.to_string(),
+            value,
+            ours_speedup,
+            skipped,
+        });
+    }
+}
+
+/// Units per second of `step` (which returns the units it processed), after one untimed call,
+/// over at least `seconds`.
+fn rate(seconds: f64, mut step: impl FnMut() -> anyhow::Result<usize>) -> anyhow::Result<f64> {
+    step()?;
+    let t0 = Instant::now();
+    let mut n = 0usize;
+    loop {
+        n += step()?;
+        let dt = t0.elapsed().as_secs_f64();
+        if dt >= seconds {
+            return Ok(n as f64 / dt);
+        }
+    }
+}
+
+/// The Python to run peers with: `--python`, else $UAVSAFE_PYTHON, else the test venv if present.
+fn default_python(arg: &Option<PathBuf>) -> Option<PathBuf> {
+    if let Some(p) = arg {
+        return Some(p.clone());
+    }
+    if let Some(p) = std::env::var_os("UAVSAFE_PYTHON") {
+        return Some(PathBuf::from(p));
+    }
+    let venv = PathBuf::from(std::env::var_os("HOME")?).join(".cache/uavsafe/venv/bin/python");
+    venv.exists().then_some(venv)
+}
+
+/// Runs `script` under `python` with `args` once `module` imports; its stdout parsed as JSON.
+fn run_python(
+    python: Option<&Path>,
+    module: &str,
+    script: &str,
+    args: &[String],
+) -> Result<serde_json::Value, String> {
+    let py = python.ok_or("no Python (--python or UAVSAFE_PYTHON)")?;
+    let import = Command::new(py)
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .map_err(|e| format!("{}: {e}", py.display()))?;
+    if !import.status.success() {
+        return Err(format!("{module} does not import in {}", py.display()));
+    }
+    let out = Command::new(py)
+        .arg("-c")
+        .arg(script)
+        .args(args)
+        .output()
+        .map_err(|e| format!("{}: {e}", py.display()))?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        return Err(format!(
+            "failed: {}",
+            err.lines().last().unwrap_or("no message")
+        ));
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let last = text.lines().last().unwrap_or("");
+    serde_json::from_str(last).map_err(|e| format!("printed no JSON ({e}): {last}"))
+}
+
+/// A rate from bench/peers.py.
+fn peer_rate(
+    python: Option<&Path>,
+    module: &str,
+    kind: &str,
+    input: &Path,
+    seconds: f64,
+) -> Result<f64, String> {
+    let v = run_python(
+        python,
+        module,
+        PEERS_PY,
+        &[
+            kind.to_string(),
+            input.display().to_string(),
+            seconds.to_string(),
+        ],
+    )?;
+    v["rate"].as_f64().ok_or_else(|| format!("no rate in {v}"))
+}
+
+/// The version of a Python package, for the table.
+fn py_version(python: Option<&Path>, dist: &str) -> String {
+    let Some(py) = python else {
+        return dist.to_string();
+    };
+    let code = format!("import importlib.metadata as m; print(m.version('{dist}'))");
+    match Command::new(py).args(["-c", &code]).output() {
+        Ok(o) if o.status.success() => {
+            format!("{dist} {}", String::from_utf8_lossy(&o.stdout).trim())
+        }
+        _ => dist.to_string(),
+    }
+}
+
+/// Events in the whole file, decoded by the `aedat` crate into owned values as ours are.
+fn aedat_crate_file(path: &Path) -> anyhow::Result<usize> {
+    let decoder = ::aedat::base::Decoder::new_from_file(path)
+        .map_err(|e| anyhow::anyhow!("aedat crate: {e}"))?;
+    let mut n = 0;
+    for p in decoder {
+        let p = p.map_err(|e| anyhow::anyhow!("aedat crate: {e}"))?;
+        match p.stream_id {
+            0 => {
+                let ev = ::aedat::events_generated::size_prefixed_root_as_event_packet(&p.buffer)
+                    .context("aedat crate: event packet")?;
+                let v: Vec<(i64, i16, i16, bool)> = ev
+                    .elements()
+                    .into_iter()
+                    .flatten()
+                    .map(|e| (e.t(), e.x(), e.y(), e.on()))
+                    .collect();
+                n += v.len();
+                std::hint::black_box(v);
+            }
+            1 => {
+                let f = ::aedat::frame_generated::size_prefixed_root_as_frame(&p.buffer)
+                    .context("aedat crate: frame")?;
+                std::hint::black_box(f.pixels().map(|p| p.to_vec()));
+            }
+            _ => {
+                std::hint::black_box(&p.buffer);
+            }
+        }
+    }
+    Ok(n)
+}
+
+/// Events in the whole file, decoded by our reader.
+fn ours_file(path: &Path) -> anyhow::Result<usize> {
+    let mut n = 0;
+    for p in AedatReader::open(path)? {
+        if let Packet::Events { events, .. } = p? {
+            n += events.len();
+        }
+    }
+    Ok(n)
+}
+
+fn all_events(path: &Path) -> anyhow::Result<Vec<uavsafe_sensors::Event>> {
+    let mut all = Vec::new();
+    for p in AedatReader::open(path)? {
+        if let Packet::Events { events, .. } = p? {
+            all.extend(events);
+        }
+    }
+    Ok(all)
+}
+
+/// `(t i64, x i16, y i16, p u8)` records, as bench/peers.py reads them for tonic.
+fn write_events(path: &Path, ev: &[uavsafe_sensors::Event]) -> anyhow::Result<()> {
+    let mut b = Vec::with_capacity(13 * ev.len());
+    for e in ev {
+        b.extend_from_slice(&e.t_us.to_le_bytes());
+        b.extend_from_slice(&(e.x as i16).to_le_bytes());
+        b.extend_from_slice(&(e.y as i16).to_le_bytes());
+        b.push(e.on as u8);
+    }
+    std::fs::write(path, b).with_context(|| path.display().to_string())
+}
+
+/// A fixed scene of `n` scatterers 0.5–9 m in front of the radar, ±60° azimuth, ±3 m/s.
+fn scene(n: usize) -> Vec<Scatterer> {
+    (0..n)
+        .map(|i| {
+            let f = |k: u64| ((i as u64 * 2_654_435_761 + k * 40_503) % 1000) as f64 / 1000.0;
+            let (r, az, v) = (
+                0.5 + 8.5 * f(1),
+                (-60.0 + 120.0 * f(2)).to_radians(),
+                -3.0 + 6.0 * f(3),
+            );
+            let dir = [az.sin(), az.cos(), 0.0];
+            Scatterer {
+                pos: dir.map(|d| r * d),
+                vel: dir.map(|d| v * d),
+                rcs_m2: 0.5,
+            }
+        })
+        .collect()
+}
+
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    anyhow::ensure!(args.seconds > 0.0, "--seconds must be positive");
+    let python = default_python(&args.python);
+    let torch_python = args.torch_python.clone().or_else(|| python.clone());
+    let (py, tpy) = (python.as_deref(), torch_python.as_deref());
+    if let Some(p) = py {
+        uavsafe_deploy::engine::use_python_for_onnxruntime(p);
+    }
+    let scratch = std::env::temp_dir().join(format!("uavsafe-bench-all-{}", std::process::id()));
+    std::fs::create_dir_all(&scratch).with_context(|| scratch.display().to_string())?;
+    let result = measure(&args, py, tpy, &scratch);
+    std::fs::remove_dir_all(&scratch).ok();
+    let report = result?;
+    let json = serde_json::to_string_pretty(&report)?;
+    if let Some(p) = &args.json_out {
+        uavsafe_fs::write_atomic(p, json.as_bytes())?;
+    }
+    if args.json {
+        println!("{json}");
+    } else {
+        print_table(&report);
+    }
+    Ok(())
+}
+
+fn say(args: &Args, what: &str) {
+    if !args.json {
+        eprintln!("bench all: {what} ...");
+    }
+}
+
+fn measure(
+    args: &Args,
+    py: Option<&Path>,
+    tpy: Option<&Path>,
+    scratch: &Path,
+) -> anyhow::Result<Report> {
+    let secs = args.seconds;
+    let mut rows = Vec::new();
+    // A file the user named is checked before minutes of other work.
+    if let Some(a) = &args.aedat {
+        AedatReader::open(a)?;
+    }
+
+    // Simulation: one table acquisition, written as a recording.
+    say(args, "simulating 2 s of f-aisles-1");
+    let spec = uavsafe_sim::table::acquisitions(1)
+        .into_iter()
+        .find(|s| s.name == "f-aisles-1")
+        .context("f-aisles-1 is in the table")?;
+    let opts = uavsafe_sim::dataset::SimOptions {
+        duration_s: 2.0,
+        seed: 1,
+        ..uavsafe_sim::dataset::SimOptions::default()
+    };
+    let rec_dir = scratch.join("f-aisles-1");
+    let t0 = Instant::now();
+    uavsafe_sim::dataset::simulate_recording(&spec, &opts, &rec_dir, &|_| {})?;
+    let sim_rtf = opts.duration_s / t0.elapsed().as_secs_f64();
+    let mut r = Row::new(
+        "simulation, one acquisition written (f-aisles-1, 2 s, 346×260)".into(),
+        "simulated s per s",
+        true,
+        "uavsafe-sim",
+        sim_rtf,
+    );
+    r.peer("real time", Ok(1.0));
+    rows.push(r);
+    let rec = Recording::open(&rec_dir)?;
+
+    // AEDAT4 decoding of a whole file.
+    let aedat = args.aedat.clone().unwrap_or_else(|| rec.aedat_path());
+    say(args, &format!("decoding {}", aedat.display()));
+    let ours = rate(secs, || ours_file(&aedat))?;
+    let name = aedat
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let mut r = Row::new(
+        format!("AEDAT4 decoding, whole file ({name})"),
+        "events/s",
+        true,
+        "uavsafe-sensors",
+        ours,
+    );
+    r.peer(
+        "aedat crate 1.3.3",
+        rate(secs, || aedat_crate_file(&aedat)).map_err(|e| format!("{e:#}")),
+    );
+    r.peer(
+        &py_version(py, "dv-processing"),
+        peer_rate(py, "dv_processing", "aedat-dv", &aedat, secs),
+    );
+    r.peer(
+        &py_version(py, "aedat"),
+        peer_rate(py, "aedat", "aedat-pypi", &aedat, secs),
+    );
+    rows.push(r);
+
+    // Eq. 8 event frames over every event of the simulated recording.
+    say(args, "eq. 8 event frames");
+    let events = all_events(&rec.aedat_path())?;
+    let (t_first, t_last) = events.iter().fold((i64::MAX, i64::MIN), |(a, b), e| {
+        (a.min(e.t_us), b.max(e.t_us))
+    });
+    let window = (t_last - t_first).max(0) + 1;
+    let mut acc = DvsAccumulator::new(346, 260, 1);
+    let (mut pos, mut neg) = (vec![0f32; 346 * 260], vec![0f32; 346 * 260]);
+    let ours = rate(secs, || {
+        acc.accumulate(&events, t_first, window);
+        acc.finish(window, &mut pos, &mut neg);
+        Ok(events.len())
+    })?;
+    let ev_path = scratch.join("events.bin");
+    write_events(&ev_path, &events)?;
+    let mut r = Row::new(
+        format!(
+            "event frames, {} events into one 346×260 frame pair",
+            events.len()
+        ),
+        "events/s",
+        true,
+        "uavsafe-data eq. 8",
+        ours,
+    );
+    r.peer(
+        &format!("{} ToFrame", py_version(py, "tonic")),
+        peer_rate(py, "tonic", "tonic", &ev_path, secs),
+    );
+    rows.push(r);
+
+    // The range–Doppler step of the radar chain.
+    say(args, "range–Doppler maps");
+    let params = RadarParams::awr1443_paper();
+    let cube = synthesize(&params, &scene(100), &mut ChaCha8Rng::seed_from_u64(3));
+    let mut proc =
+        RangeDopplerProcessor::new(cube.chirps, cube.samples, Window::Hann, Window::Hann);
+    let ours = rate(secs, || {
+        std::hint::black_box(proc.process(&cube)?.power());
+        Ok(1)
+    })?;
+    let cube_path = scratch.join("cube.npy");
+    std::fs::write(&cube_path, uavsafe_radar::npy::cube_npy_bytes(&cube))?;
+    let mut r = Row::new(
+        format!(
+            "range–Doppler map, Hann windows ({}×{}×{} cube)",
+            cube.chirps, cube.antennas, cube.samples
+        ),
+        "frames/s",
+        true,
+        "uavsafe-radar",
+        ours,
+    );
+    r.peer(
+        &py_version(py, "numpy"),
+        peer_rate(py, "numpy", "numpy-rd", &cube_path, secs),
+    );
+    r.peer(
+        &py_version(py, "openradar"),
+        peer_rate(py, "mmwave", "openradar-rd", &cube_path, secs),
+    );
+    rows.push(r);
+
+    // Training steps.
+    let sizes: &[(usize, usize)] = if args.full_size {
+        &[(65, 86), (260, 346)]
+    } else {
+        &[(65, 86)]
+    };
+    for &(h, w) in sizes {
+        say(args, &format!("training at 6×{h}×{w}"));
+        let config = TrainConfig::paper(ModelConfig {
+            height: h,
+            width: w,
+            ..ModelConfig::paper()
+        });
+        let steps = if h * w > 10_000 { 3 } else { 10 };
+        let b = uavsafe_nn::bench_train(&config, 16, steps)?;
+        let mut r = Row::new(
+            format!("training step, batch 16, 6×{h}×{w}, Adam"),
+            "samples/s",
+            true,
+            &format!("burn {}", b.backend),
+            b.samples_per_s,
+        );
+        let torch = run_python(
+            tpy,
+            "torch",
+            TORCH_TRAIN_PY,
+            &[
+                "--batch".into(),
+                "16".into(),
+                "--height".into(),
+                h.to_string(),
+                "--width".into(),
+                w.to_string(),
+                "--steps".into(),
+                steps.to_string(),
+                "--threads".into(),
+                b.threads.to_string(),
+            ],
+        )
+        .and_then(|v| {
+            v["samples_per_s"]
+                .as_f64()
+                .ok_or(format!("no samples_per_s in {v}"))
+        });
+        r.peer(&py_version(tpy, "torch"), torch);
+        rows.push(r);
+    }
+
+    // Inference at batch 1 on the paper's input size, one seeded model for every engine.
+    say(args, "inference at 6×260×346");
+    let model = bench_model(260, 346, 0)?;
+    let iters = ((secs / 0.05) as usize).clamp(3, 200);
+    let bench = bench_infer(&model, scratch, 2, iters, &mut |_| {})?;
+    let torch_infer = match tpy {
+        Some(p) => crate::cmd::bench_infer::torch_timing(p, iters, 2, 260, 346)
+            .map(|t| t.ms_mean)
+            .map_err(|e| format!("{e:#}")),
+        None => Err("no Python with torch (--torch-python)".into()),
+    };
+    let timing = |name: &str| -> Result<f64, String> {
+        bench
+            .engines
+            .iter()
+            .find(|t: &&EngineTiming| t.engine == name)
+            .map(|t| t.ms_mean)
+            .ok_or_else(|| {
+                bench
+                    .skipped
+                    .iter()
+                    .find(|(n, _)| n == name)
+                    .map_or_else(|| "not measured".into(), |(_, why)| why.clone())
+            })
+    };
+    for ours_name in ["tract", "burn-flex"] {
+        let Ok(ours) = timing(ours_name) else {
+            continue;
+        };
+        let mut r = Row::new(
+            format!("inference, batch 1, 6×260×346 ({iters} runs)"),
+            "ms/frame",
+            false,
+            ours_name,
+            ours,
+        );
+        r.peer("onnxruntime", timing("onnxruntime"));
+        r.peer("PyTorch eager", torch_infer.clone());
+        rows.push(r);
+    }
+
+    // Live detection over the simulated recording, tract against onnxruntime on the same ONNX.
+    say(args, "live detection");
+    let onnx = scratch.join("live.onnx");
+    uavsafe_deploy::onnx_io::write_model(
+        &uavsafe_deploy::export::export_model(&model)?.model,
+        &onnx,
+    )?;
+    let live = |kind: EngineKind| -> anyhow::Result<(f64, f64)> {
+        let mut engine = open_engine(kind, &onnx)?;
+        let spec = TensorSpec::for_input(&rec.meta().intrinsics, engine.input_dims())?;
+        let opts = DetectOptions {
+            spec,
+            ..DetectOptions::default()
+        };
+        // Enough loops over the recording's frames for `secs` at 50 frames/s.
+        let frames = rec.labels().len().max(1) as f64;
+        let loops = ((secs * 50.0 / frames).ceil() as u32).max(1);
+        let s = detect(
+            &rec,
+            engine.name(),
+            &DetectOptions { loops, ..opts },
+            |t| {
+                let o = engine.infer(t, 1).map_err(|e| e.to_string())?;
+                match (o.boxes.first(), o.presence.first()) {
+                    (Some(b), Some(p)) => Ok(Prediction {
+                        score: *p,
+                        bbox: *b,
+                    }),
+                    _ => Err("engine returned no sample".to_string()),
+                }
+            },
+            |_, _| Ok(()),
+        )?;
+        Ok((s.fps, s.latency_ms_p99))
+    };
+    let (fps, p99) = live(EngineKind::Tract)?;
+    let ort = live(EngineKind::OnnxRuntime).map_err(|e| format!("{e:#}"));
+    let mut r = Row::new(
+        "live detect, simulated recording, 6×260×346".into(),
+        "frames/s",
+        true,
+        "tract",
+        fps,
+    );
+    r.peer(
+        "onnxruntime",
+        ort.as_ref().map(|o| o.0).map_err(Clone::clone),
+    );
+    rows.push(r);
+    let mut r = Row::new(
+        "live detect latency p99 (preprocessing + inference)".into(),
+        "ms",
+        false,
+        "tract",
+        p99,
+    );
+    r.peer("onnxruntime", ort.map(|o| o.1));
+    rows.push(r);
+
+    Ok(Report {
+        cpu: cpu_model(),
+        cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        rayon_threads: rayon_threads(),
+        engine_threads: uavsafe_deploy::engine::DEFAULT_THREADS,
+        rows,
+    })
+}
+
+fn rayon_threads() -> usize {
+    std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+fn print_table(r: &Report) {
+    println!(
+        "{} ({} cores; rayon {} threads, tract/onnxruntime {})",
+        r.cpu, r.cores, r.rayon_threads, r.engine_threads
+    );
+    for row in &r.rows {
+        println!("\n{} [{}]", row.comparison, row.unit);
+        println!("  {:<28} {:>14}", row.ours_name, fmt(row.ours));
+        for p in &row.peers {
+            match (p.value, p.ours_speedup, &p.skipped) {
+                (Some(v), Some(s), _) => {
+                    println!("  {:<28} {:>14}   ours {s:.2}× as fast", p.name, fmt(v))
+                }
+                (_, _, Some(why)) => println!("  {:<28} {:>14}   ({why})", p.name, "skipped"),
+                _ => {}
+            }
+        }
+    }
+}
+
+fn fmt(v: f64) -> String {
+    if v >= 1e6 {
+        format!("{:.2} M", v / 1e6)
+    } else if v >= 100.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.2}")
+    }
+}

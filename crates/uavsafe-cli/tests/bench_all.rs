@@ -1,0 +1,111 @@
+//! `uavsafe bench all` runs every comparison on the real DAVIS346 file and a simulated recording,
+//! and lists the peers it cannot run as skipped, with the reason (no figure is checked: speed is
+//! measured by the command, never asserted in a test).
+
+use std::path::Path;
+use std::process::Command;
+
+fn bench_all(extra: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_uavsafe"))
+        .args(["bench", "all", "--seconds", "0.05"])
+        .args(extra)
+        .env_remove("UAVSAFE_PYTHON")
+        .env_remove("ORT_DYLIB_PATH")
+        .output()
+        .expect("runs")
+}
+
+#[test]
+fn every_comparison_has_our_figure_and_each_peer_a_figure_or_a_reason() {
+    let real = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/dvs/davis346_aedat-crate.aedat4");
+    let dir = tempfile::tempdir().unwrap();
+    let json_out = dir.path().join("bench.json");
+    let out = bench_all(&[
+        "--aedat",
+        real.to_str().unwrap(),
+        "--python",
+        "/nonexistent/python",
+        "--json",
+        "--json-out",
+        json_out.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    // The file holds what stdout printed.
+    let file: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&json_out).unwrap()).unwrap();
+    assert_eq!(
+        v["rows"].as_array().unwrap().len(),
+        file["rows"].as_array().unwrap().len()
+    );
+    let rows = v["rows"].as_array().unwrap();
+    let find = |prefix: &str| {
+        rows.iter()
+            .find(|r| r["comparison"].as_str().unwrap().starts_with(prefix))
+            .unwrap_or_else(|| panic!("no row {prefix}"))
+    };
+    for prefix in [
+        "simulation",
+        "AEDAT4 decoding, whole file (davis346_aedat-crate.aedat4)",
+        "event frames",
+        "range–Doppler",
+        "training step",
+        "inference",
+        "live detect,",
+        "live detect latency",
+    ] {
+        let r = find(prefix);
+        assert!(r["ours"].as_f64().unwrap() > 0.0, "{r}");
+        for p in r["peers"].as_array().unwrap() {
+            // A figure and its ratio, or a reason and neither.
+            match p["value"].as_f64() {
+                Some(x) => assert!(x > 0.0 && p["ours_speedup"].as_f64().unwrap() > 0.0, "{p}"),
+                None => assert!(
+                    p["ours_speedup"].is_null() && !p["skipped"].as_str().unwrap().is_empty(),
+                    "{p}"
+                ),
+            }
+        }
+    }
+    // The Rust peer is always there; the Python ones say which Python they could not use.
+    let aedat = find("AEDAT4");
+    let peers = aedat["peers"].as_array().unwrap();
+    assert!(
+        peers[0]["name"]
+            .as_str()
+            .unwrap()
+            .starts_with("aedat crate")
+    );
+    assert!(peers[0]["value"].as_f64().is_some());
+    for p in &peers[1..] {
+        assert!(
+            p["skipped"]
+                .as_str()
+                .unwrap()
+                .contains("/nonexistent/python"),
+            "{p}"
+        );
+    }
+    // Real time is the simulator's peer: its ratio is the real-time factor.
+    let sim = find("simulation");
+    assert_eq!(sim["peers"][0]["value"].as_f64(), Some(1.0));
+    assert_eq!(sim["peers"][0]["ours_speedup"], sim["ours"]);
+}
+
+#[test]
+fn a_missing_aedat_file_is_an_error_naming_it() {
+    let out = bench_all(&[
+        "--aedat",
+        "/nonexistent/x.aedat4",
+        "--python",
+        "/nonexistent/python",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/nonexistent/x.aedat4"), "{err}");
+}
