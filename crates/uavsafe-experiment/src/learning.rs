@@ -140,7 +140,7 @@ pub fn write_learning_curves(
             };
             top.push(Panel {
                 title: name.clone(),
-                y_label: "validation".into(),
+                y_label: "val boxed, then val peak F1".into(),
                 y_range: Some((0.0, 1.0)),
                 curves: metric,
                 marks: marks.clone(),
@@ -180,7 +180,8 @@ pub fn write_learning_curves(
         dashed: true,
     });
     let figure = PanelFigure {
-        title: "Learning curves (top: box phase = val person frames boxed at IoU ≥ 0.5, then presence phase = val peak F1; grey line: phase change)".into(),
+        // Short enough for the figure's width; the y labels say what each panel plots.
+        title: "Learning curves (grey line: box phase ends, presence phase starts)".into(),
         x_label: "epoch".into(),
         columns,
         panels,

@@ -50,11 +50,25 @@ pub(crate) fn torch_timing(
     h: usize,
     w: usize,
 ) -> anyhow::Result<EngineTiming> {
-    // Carried in the binary, so that an installed `uavsafe` runs it from anywhere.
-    let script = include_str!("../../../../bench/torch_infer.py");
+    // Carried in the binary, so that an installed `uavsafe` runs it from anywhere; written to a
+    // scratch folder beside the model it imports (torch_train.py).
+    let dir = std::env::temp_dir().join(format!("uavsafe-torch-peer-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).with_context(|| dir.display().to_string())?;
+    for (name, text) in [
+        (
+            "torch_infer.py",
+            include_str!("../../../../bench/torch_infer.py"),
+        ),
+        (
+            "torch_train.py",
+            include_str!("../../../../bench/torch_train.py"),
+        ),
+    ] {
+        std::fs::write(dir.join(name), text)
+            .with_context(|| dir.join(name).display().to_string())?;
+    }
     let out = Command::new(python)
-        .arg("-c")
-        .arg(script)
+        .arg(dir.join("torch_infer.py"))
         .args(["--height", &h.to_string(), "--width", &w.to_string()])
         .args([
             "--iters",
@@ -67,7 +81,9 @@ pub(crate) fn torch_timing(
             &uavsafe_deploy::engine::DEFAULT_THREADS.to_string(),
         ])
         .output()
-        .with_context(|| format!("running {}", python.display()))?;
+        .with_context(|| format!("running {}", python.display()));
+    std::fs::remove_dir_all(&dir).ok();
+    let out = out?;
     anyhow::ensure!(
         out.status.success(),
         "bench/torch_infer.py failed: {}",
