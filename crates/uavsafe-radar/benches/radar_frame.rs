@@ -1,5 +1,5 @@
 //! Per-frame cost of `synthesize` and `detect` for 10/100/300 scatterers, with frames/s and the
-//! real-time factor at 30 FPS; the range–Doppler step is compared with numpy (via UAVSAFE_PYTHON).
+//! real-time factor at 30 FPS; the range–Doppler step is compared with numpy (via UAVSAFE_PYTHON, bench/peers.py).
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -128,21 +128,22 @@ fn compare_with_numpy(p: &RadarParams) {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("cube.npy");
     std::fs::write(&path, uavsafe_radar::npy::cube_npy_bytes(&cube)).unwrap();
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/numpy_rd.py");
-    let out = Command::new(python).arg(script).arg(&path).output();
+    // The peer `uavsafe bench all` runs too: frames/s of NumPy's step over 2 s of wall time.
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../bench/peers.py");
+    let out = Command::new(python)
+        .arg(script)
+        .args(["numpy-rd", path.to_str().unwrap(), "2"])
+        .output();
     let _ = std::fs::remove_dir_all(&dir);
     match out {
         Ok(o) if o.status.success() => {
-            let text = String::from_utf8_lossy(&o.stdout);
-            if let Some(s) = text
-                .split_whitespace()
-                .nth(1)
-                .and_then(|s| s.parse::<f64>().ok())
-            {
+            let v: serde_json::Value =
+                serde_json::from_slice(&o.stdout).unwrap_or(serde_json::Value::Null);
+            if let Some(rate) = v["rate"].as_f64() {
                 println!(
-                    "numpy {:.1} µs/frame: uavsafe-radar is {:.2}× numpy's speed",
-                    s * 1e6,
-                    s * fps
+                    "numpy {:.1} µs/frame (wall time): uavsafe-radar is {:.2}× numpy's speed",
+                    1e6 / rate,
+                    fps / rate
                 );
             }
         }
