@@ -89,31 +89,24 @@ fn tonic_rate(ev: &[Event]) -> Result<f64, String> {
         f.write_all(&[e.on as u8]).unwrap();
     }
     drop(f);
-    let script = r#"
-import sys, time, numpy as np, tonic.transforms as T
-raw = np.fromfile(sys.argv[1], dtype=np.dtype([("t","<i8"),("x","<i2"),("y","<i2"),("p","u1")]))
-ev = np.zeros(len(raw), dtype=np.dtype([("x","<i2"),("y","<i2"),("t","<i8"),("p","<i1")]))
-ev["x"], ev["y"], ev["t"], ev["p"] = raw["x"], raw["y"], raw["t"], raw["p"]
-tf = T.ToFrame(sensor_size=(346, 260, 2), n_time_bins=1)
-tf(ev)
-n, t0 = 0, time.perf_counter()
-while time.perf_counter() - t0 < 2.0:
-    tf(ev); n += 1
-print(n * len(ev) / (time.perf_counter() - t0))
-"#;
+    // The peer `uavsafe bench all` runs too: tonic's ToFrame over 2 s of wall time.
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../bench/peers.py");
     let out = std::process::Command::new(py)
-        .arg("-c")
         .arg(script)
+        .arg("tonic")
         .arg(&path)
+        .arg("2")
         .output()
         .map_err(|e| e.to_string())?;
     if !out.status.success() {
         return Err(String::from_utf8_lossy(&out.stderr).into_owned());
     }
-    String::from_utf8_lossy(&out.stdout)
-        .trim()
-        .parse()
-        .map_err(|e| format!("tonic output: {e}"))
+    // One JSON line, {"rate": events per second}.
+    let text = String::from_utf8_lossy(&out.stdout);
+    text.trim()
+        .strip_prefix("{\"rate\":")
+        .and_then(|r| r.trim_end_matches('}').trim().parse().ok())
+        .ok_or_else(|| format!("tonic output: {text}"))
 }
 
 fn rate<F: FnMut()>(mut f: F) -> f64 {

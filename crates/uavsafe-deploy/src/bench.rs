@@ -1,7 +1,7 @@
 //! Inference speed of the engines on the same weights: ms/frame at batch 1 for burn flex, tract
 //! and onnxruntime (`uavsafe bench infer`).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use burn::tensor::Device;
@@ -45,6 +45,9 @@ pub struct InferBench {
     pub engines: Vec<EngineTiming>,
     /// Engines that could not be opened, with the reason.
     pub skipped: Vec<(String, String)>,
+    /// The ONNX file tract and onnxruntime ran, left in the caller's scratch folder.
+    #[serde(skip)]
+    pub onnx: PathBuf,
 }
 
 fn time_engine(
@@ -83,7 +86,8 @@ pub fn bench_model(height: usize, width: usize, seed: u64) -> Result<Model, Depl
     .init(seed, &Device::flex())?)
 }
 
-/// Times burn flex, tract and onnxruntime on `model` (exported into `scratch`) at batch 1: `warmup`
+/// Times burn flex, tract and onnxruntime on `model` (exported into `scratch`, where the file
+/// stays: [`InferBench::onnx`]) at batch 1: `warmup`
 /// untimed then `iters` timed runs each on the same seeded input. `on_engine` is told which engine
 /// starts.
 pub fn bench_infer(
@@ -107,6 +111,7 @@ pub fn bench_infer(
         threads: DEFAULT_THREADS,
         engines: Vec::new(),
         skipped: Vec::new(),
+        onnx: onnx.clone(),
     };
     on_engine("burn-flex");
     let mut burn = BurnEngine::from_model(model.clone(), Device::flex());
@@ -130,6 +135,5 @@ pub fn bench_infer(
                 .join(": "),
         )),
     }
-    std::fs::remove_file(&onnx).ok();
     Ok(out)
 }

@@ -17,7 +17,7 @@ use uavsafe_data::dvs::DvsAccumulator;
 use uavsafe_data::{Recording, TensorSpec};
 use uavsafe_deploy::bench::{EngineTiming, bench_infer, bench_model};
 use uavsafe_deploy::engine::{EngineKind, open_engine};
-use uavsafe_live::{DetectOptions, Prediction, detect};
+use uavsafe_live::{DetectOptions, detect};
 use uavsafe_nn::{ModelConfig, TrainConfig};
 use uavsafe_radar::{RadarParams, RangeDopplerProcessor, Scatterer, Window, synthesize};
 use uavsafe_sensors::aedat::{AedatReader, Packet};
@@ -290,16 +290,6 @@ fn ours_file(path: &Path) -> anyhow::Result<usize> {
     Ok(n)
 }
 
-fn all_events(path: &Path) -> anyhow::Result<Vec<uavsafe_sensors::Event>> {
-    let mut all = Vec::new();
-    for p in AedatReader::open(path)? {
-        if let Packet::Events { events, .. } = p? {
-            all.extend(events);
-        }
-    }
-    Ok(all)
-}
-
 /// `(t i64, x i16, y i16, p u8)` records, as bench/peers.py reads them for tonic.
 fn write_events(path: &Path, ev: &[uavsafe_sensors::Event]) -> anyhow::Result<()> {
     let mut b = Vec::with_capacity(13 * ev.len());
@@ -445,7 +435,10 @@ fn measure(
 
     // Eq. 8 event frames over every event of the simulated recording.
     say(args, "eq. 8 event frames");
-    let events = all_events(&rec.aedat_path())?;
+    let events = rec
+        .event_batches()?
+        .collect::<Result<Vec<_>, _>>()?
+        .concat();
     let (t_first, t_last) = events.iter().fold((i64::MAX, i64::MIN), |(a, b), e| {
         (a.min(e.t_us), b.max(e.t_us))
     });
@@ -598,11 +591,8 @@ fn measure(
 
     // Live detection over the simulated recording, tract against onnxruntime on the same ONNX.
     say(args, "live detection");
-    let onnx = scratch.join("live.onnx");
-    uavsafe_deploy::onnx_io::write_model(
-        &uavsafe_deploy::export::export_model(&model)?.model,
-        &onnx,
-    )?;
+    // The same ONNX file the inference rows timed.
+    let onnx = bench.onnx.clone();
     let live = |kind: EngineKind| -> anyhow::Result<(f64, f64)> {
         let mut engine = open_engine(kind, &onnx)?;
         let spec = TensorSpec::for_input(&rec.meta().intrinsics, engine.input_dims())?;
@@ -619,13 +609,10 @@ fn measure(
             &DetectOptions { loops, ..opts },
             |t| {
                 let o = engine.infer(t, 1).map_err(|e| e.to_string())?;
-                match (o.boxes.first(), o.presence.first()) {
-                    (Some(b), Some(p)) => Ok(Prediction {
-                        score: *p,
-                        bbox: *b,
-                    }),
-                    _ => Err("engine returned no sample".to_string()),
-                }
+                o.predictions()
+                    .into_iter()
+                    .next()
+                    .ok_or_else(|| "engine returned no sample".to_string())
             },
             |_, _| Ok(()),
         )?;

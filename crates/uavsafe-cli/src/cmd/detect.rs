@@ -10,7 +10,7 @@ use serde::Serialize;
 use uavsafe_data::{Calibration, Recording, TensorSpec};
 use uavsafe_deploy::engine::{EngineKind, open_engine};
 use uavsafe_live::annotate::GifAnnotator;
-use uavsafe_live::{DetectOptions, FrameResult, HealthConfig, Prediction, detect};
+use uavsafe_live::{DetectOptions, FrameResult, HealthConfig, detect};
 
 /// Arguments of `uavsafe detect`.
 #[derive(clap::Args)]
@@ -160,13 +160,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let o = engine
                 .infer(t, 1)
                 .map_err(|e| format!("{:#}", anyhow::Error::from(e)))?;
-            match (o.boxes.first(), o.presence.first()) {
-                (Some(b), Some(p)) => Ok(Prediction {
-                    score: *p,
-                    bbox: *b,
-                }),
-                _ => Err("engine returned no sample".to_string()),
-            }
+            o.predictions()
+                .into_iter()
+                .next()
+                .ok_or_else(|| "engine returned no sample".to_string())
         },
         |r, f| {
             pb.inc(1);

@@ -219,18 +219,19 @@ impl<'a> Lz4Frames<'a> {
                     );
                 }
             }
+            let past_cap = || {
+                fail(
+                    size_at,
+                    format!("a packet of at most {cap} bytes decompressed, this block passes it"),
+                )
+            };
             let room = block_max.min(cap.saturating_sub(pos));
             if out.len() < pos + room {
                 out.resize(pos + room, 0);
             }
             let n = if stored {
                 if len > room {
-                    return fail(
-                        size_at,
-                        format!(
-                            "a packet of at most {cap} bytes decompressed, this block passes it"
-                        ),
-                    );
+                    return past_cap();
                 }
                 out[pos..pos + len].copy_from_slice(data);
                 len
@@ -249,12 +250,7 @@ impl<'a> Lz4Frames<'a> {
                 match r {
                     Ok(n) => n,
                     Err(lz4_flex::block::DecompressError::OutputTooSmall { .. }) => {
-                        return fail(
-                            size_at,
-                            format!(
-                                "a packet of at most {cap} bytes decompressed, this block passes it"
-                            ),
-                        );
+                        return past_cap();
                     }
                     Err(e) => return fail(size_at + 4, format!("a valid LZ4 block ({e})")),
                 }

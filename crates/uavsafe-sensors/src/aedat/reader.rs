@@ -1,4 +1,5 @@
-//! Streaming AEDAT 4.0 reader: header, then one packet in memory at a time.
+//! Streaming AEDAT 4.0 reader: header, then packets, read ahead in bounded batches and decoded
+//! in parallel, returned in file order.
 
 use std::collections::VecDeque;
 use std::fs::File;
@@ -439,6 +440,7 @@ fn decode_packet(
             ),
         )
     })?;
+    // Exactly the size prefix plus the bytes it announces (decompress checks both).
     let n = decompress(compression, raw, buf, name, at)?;
     let buf = &buf[..n];
     let ident = info.type_identifier.as_str();
@@ -452,18 +454,6 @@ fn decode_packet(
             ),
         ));
     }
-    let prefix = u32::from_le_bytes([buf[0], buf[1], buf[2], buf[3]]) as usize;
-    if prefix + 4 > buf.len() {
-        return Err(AedatError::format(
-            name,
-            at,
-            format!(
-                "a flatbuffer size prefix of at most {} (the decompressed packet), found {prefix}",
-                buf.len() - 4
-            ),
-        ));
-    }
-    let buf = &buf[..prefix + 4];
     if ident.len() == 4 && buf.get(8..12) != Some(ident.as_bytes()) {
         return Err(AedatError::format(
             name,
