@@ -121,14 +121,27 @@ fn complete_recordings(dir: &Path) -> usize {
 }
 
 /// Every path under `dir`, relative to it, sorted.
+///
+/// The tree may be one a running experiment is writing: a temporary file or folder listed by
+/// `read_dir` can be renamed before it is looked at, so an entry that is gone by then is skipped
+/// (it is, by the time this returns, no longer part of the tree).
 fn walk(dir: &Path) -> Vec<PathBuf> {
+    let gone = |e: &std::io::Error| e.kind() == std::io::ErrorKind::NotFound;
     let mut out = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
+        let entries = match std::fs::read_dir(&d) {
+            Ok(entries) => entries,
+            Err(e) if gone(&e) && d != dir => continue,
+            Err(e) => panic!("{}: {e}", d.display()),
+        };
+        for e in entries.flatten() {
             let p = e.path();
-            if e.file_type().unwrap().is_dir() {
-                stack.push(p.clone());
+            match e.file_type() {
+                Ok(t) if t.is_dir() => stack.push(p.clone()),
+                Ok(_) => {}
+                Err(err) if gone(&err) => continue,
+                Err(err) => panic!("{}: {err}", p.display()),
             }
             out.push(p.strip_prefix(dir).unwrap().to_path_buf());
         }
