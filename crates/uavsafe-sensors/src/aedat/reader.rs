@@ -621,21 +621,23 @@ fn decode_events(bytes: &[u8], n: usize, out: &mut Vec<Event>) -> (i16, u16, u16
     let (raw, _) = bytes[..n * 16].as_chunks::<16>();
     out.clear();
     out.reserve_exact(n);
-    let (mut neg, mut mx, mut my) = (0i16, 0u16, 0u16);
+    // The copy, then the reductions in a pass of their own: carried inside the copy, the three
+    // running values halve its speed.
     out.extend(raw.iter().map(|c| {
         let [t0, t1, t2, t3, t4, t5, t6, t7, x0, x1, y0, y1, p, ..] = *c;
-        let x = i16::from_le_bytes([x0, x1]);
-        let y = i16::from_le_bytes([y0, y1]);
-        neg |= x | y;
-        mx = mx.max(x as u16);
-        my = my.max(y as u16);
         Event {
             t_us: i64::from_le_bytes([t0, t1, t2, t3, t4, t5, t6, t7]),
-            x: x as u16,
-            y: y as u16,
+            x: u16::from_le_bytes([x0, x1]),
+            y: u16::from_le_bytes([y0, y1]),
             on: p != 0,
         }
     }));
+    let (mut neg, mut mx, mut my) = (0i16, 0u16, 0u16);
+    for e in out.iter() {
+        neg |= (e.x | e.y) as i16;
+        mx = mx.max(e.x);
+        my = my.max(e.y);
+    }
     (neg, mx, my)
 }
 
