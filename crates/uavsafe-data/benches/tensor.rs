@@ -5,7 +5,6 @@
 //! Run: `cargo bench -p uavsafe-data --bench tensor`.
 
 use std::hint::black_box;
-use std::io::Write;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput};
@@ -81,14 +80,7 @@ fn tonic_rate(ev: &[Event]) -> Result<f64, String> {
     let py = std::env::var("UAVSAFE_PYTHON").map_err(|_| "UAVSAFE_PYTHON not set".to_string())?;
     let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
     let path = dir.path().join("events.bin");
-    let mut f = std::fs::File::create(&path).map_err(|e| e.to_string())?;
-    for e in ev {
-        f.write_all(&e.t_us.to_le_bytes()).unwrap();
-        f.write_all(&(e.x as i16).to_le_bytes()).unwrap();
-        f.write_all(&(e.y as i16).to_le_bytes()).unwrap();
-        f.write_all(&[e.on as u8]).unwrap();
-    }
-    drop(f);
+    std::fs::write(&path, uavsafe_sensors::packed_event_records(ev)).map_err(|e| e.to_string())?;
     // The peer `uavsafe bench all` runs too: tonic's ToFrame over 2 s of wall time.
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../bench/peers.py");
     let out = std::process::Command::new(py)

@@ -10,4 +10,6 @@ pub mod camera;
 pub mod ti_uart;
 pub mod types;
 
-pub use types::{Detection, Event, Frame, Imu, PixelFormat, Trigger};
+pub use types::{
+    Detection, Event, Frame, Imu, PACKED_EVENT_BYTES, PixelFormat, Trigger, packed_event_records,
+};

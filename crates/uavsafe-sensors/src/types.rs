@@ -17,6 +17,23 @@ pub struct Event {
     pub on: bool,
 }
 
+/// Bytes of one record of [`packed_event_records`].
+pub const PACKED_EVENT_BYTES: usize = 13;
+
+/// `events` as packed little-endian records `(t i64, x i16, y i16, p u8)`, 13 bytes each: the
+/// layout a numpy structured dtype reads with `np.fromfile` (how the Python bench peers,
+/// `bench/peers.py`, take events from us).
+pub fn packed_event_records(events: &[Event]) -> Vec<u8> {
+    let mut b = Vec::with_capacity(PACKED_EVENT_BYTES * events.len());
+    for e in events {
+        b.extend_from_slice(&e.t_us.to_le_bytes());
+        b.extend_from_slice(&(e.x as i16).to_le_bytes());
+        b.extend_from_slice(&(e.y as i16).to_le_bytes());
+        b.push(e.on as u8);
+    }
+    b
+}
+
 /// Pixel layout of an APS frame, as the AEDAT 4.0 frame format names them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum PixelFormat {
@@ -112,4 +129,25 @@ pub struct Detection {
     pub doppler_mps: f32,
     /// Signal-to-noise ratio in dB.
     pub snr_db: f32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn packed_records_are_little_endian_in_field_order() {
+        let ev = [Event {
+            t_us: 0x0102_0304_0506_0708,
+            x: 345,
+            y: 259,
+            on: true,
+        }];
+        let b = packed_event_records(&ev);
+        assert_eq!(b.len(), PACKED_EVENT_BYTES);
+        assert_eq!(b[..8], [8, 7, 6, 5, 4, 3, 2, 1]);
+        assert_eq!(b[8..10], 345u16.to_le_bytes());
+        assert_eq!(b[10..12], 259u16.to_le_bytes());
+        assert_eq!(b[12], 1);
+    }
 }

@@ -290,16 +290,10 @@ fn ours_file(path: &Path) -> anyhow::Result<usize> {
     Ok(n)
 }
 
-/// `(t i64, x i16, y i16, p u8)` records, as bench/peers.py reads them for tonic.
+/// `ev` as the packed records bench/peers.py reads for tonic.
 fn write_events(path: &Path, ev: &[uavsafe_sensors::Event]) -> anyhow::Result<()> {
-    let mut b = Vec::with_capacity(13 * ev.len());
-    for e in ev {
-        b.extend_from_slice(&e.t_us.to_le_bytes());
-        b.extend_from_slice(&(e.x as i16).to_le_bytes());
-        b.extend_from_slice(&(e.y as i16).to_le_bytes());
-        b.push(e.on as u8);
-    }
-    std::fs::write(path, b).with_context(|| path.display().to_string())
+    std::fs::write(path, uavsafe_sensors::packed_event_records(ev))
+        .with_context(|| path.display().to_string())
 }
 
 /// A fixed scene of `n` scatterers 0.5–9 m in front of the radar, ±60° azimuth, ±3 m/s.
