@@ -38,7 +38,8 @@ fn file() -> (Vec<u8>, Vec<usize>) {
 }
 
 /// Every packet and error of `bytes`, read ahead and decoded in parallel; checked to be what one
-/// packet at a time gives, in the same order with the same offsets.
+/// packet at a time gives, in the same order with the same offsets, and what batches of one
+/// packet give (each decoded while the next is read).
 fn read_all(bytes: &[u8]) -> Result<Vec<Result<Packet, AedatError>>, AedatError> {
     let spans = |r: AedatReader<&[u8]>| {
         let mut r = r;
@@ -51,6 +52,7 @@ fn read_all(bytes: &[u8]) -> Result<Vec<Result<Packet, AedatError>>, AedatError>
     };
     let ahead = spans(AedatReader::from_reader(bytes, "bad.aedat4")?);
     let single = spans(AedatReader::from_reader(bytes, "bad.aedat4")?.with_read_ahead(0));
+    let overlapped = spans(AedatReader::from_reader(bytes, "bad.aedat4")?.with_read_ahead(1));
     let shown = |v: &[(Result<Packet, AedatError>, u64, u64)]| -> Vec<String> {
         v.iter()
             .map(|(p, a, b)| match p {
@@ -60,6 +62,7 @@ fn read_all(bytes: &[u8]) -> Result<Vec<Result<Packet, AedatError>>, AedatError>
             .collect()
     };
     assert_eq!(shown(&ahead), shown(&single));
+    assert_eq!(shown(&overlapped), shown(&single));
     Ok(ahead.into_iter().map(|(p, _, _)| p).collect())
 }
 

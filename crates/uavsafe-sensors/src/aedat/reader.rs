@@ -24,8 +24,9 @@ const MAX_HEADER_BYTES: u64 = 16 << 20;
 /// error inside one packet (a flatbuffer that does not verify, a bad field) it goes on with the next.
 ///
 /// The reader reads up to [`DEFAULT_READ_AHEAD`] compressed bytes of packets ahead (see
-/// [`AedatReader::with_read_ahead`]) and decompresses and decodes them on rayon's threads; the
-/// packets, their offsets and their errors come out in file order, as one at a time would give them.
+/// [`AedatReader::with_read_ahead`]) and decompresses and decodes them on rayon's threads while
+/// it reads the next batch; the packets, their offsets and their errors come out in file order,
+/// as one at a time would give them.
 pub struct AedatReader<R> {
     inner: R,
     name: String,
@@ -47,6 +48,8 @@ pub struct AedatReader<R> {
     pending: Option<AedatError>,
     /// Payload buffers to reuse.
     spare: Vec<Vec<u8>>,
+    /// The batch read while the one before it was decoded, not yet decoded itself.
+    next_raw: Option<Vec<RawPacket>>,
 }
 
 /// A packet read from the input but not yet decompressed and decoded.
@@ -191,6 +194,7 @@ impl<R: Read> AedatReader<R> {
             ready: VecDeque::new(),
             pending: None,
             spare: Vec::new(),
+            next_raw: None,
         })
     }
 
@@ -235,8 +239,8 @@ impl<R: Read> AedatReader<R> {
     }
 
     fn next_packet(&mut self) -> Option<Result<Packet, AedatError>> {
-        if self.ready.is_empty() && self.pending.is_none() && !self.finished {
-            self.read_batch();
+        if self.ready.is_empty() {
+            self.refill();
         }
         if let Some((at, end, p)) = self.ready.pop_front() {
             self.packet_at = at;
@@ -246,10 +250,47 @@ impl<R: Read> AedatReader<R> {
         self.pending.take().map(Err)
     }
 
+    /// Decodes the next batch into `ready`: the one read ahead last time, or one read now. While
+    /// it decodes on rayon's threads this thread reads the batch after it, so that reading the
+    /// file overlaps decoding (unless packets are read one at a time, or the input has ended).
+    fn refill(&mut self) {
+        let more = |s: &Self| s.pending.is_none() && !s.finished;
+        let current = match self.next_raw.take() {
+            Some(batch) => batch,
+            None if more(self) => self.read_batch(),
+            None => return,
+        };
+        if current.is_empty() {
+            return;
+        }
+        let pipelined = self.read_ahead > 0 && rayon::current_num_threads() > 1 && more(self);
+        let (streams, name) = (self.streams.clone(), self.name.clone());
+        let compression = self.compression;
+        let decode = |batch: &[RawPacket]| decode_batch(&streams, compression, &name, batch);
+        let done = if pipelined {
+            let mut done = Vec::new();
+            let next = rayon::in_place_scope(|scope| {
+                scope.spawn(|_| done = decode(&current));
+                self.read_batch()
+            });
+            self.next_raw = Some(next);
+            done
+        } else {
+            decode(&current)
+        };
+        self.ready.extend(done);
+        self.spare.extend(
+            current
+                .into_iter()
+                .map(|p| p.raw)
+                .filter(|r| r.capacity() <= KEEP_SCRATCH),
+        );
+    }
+
     /// Reads packets up to the read-ahead, and while the sum of their decompressed bounds stays
     /// within [`MAX_PACKET_BYTES`] (a packet that would pass either waits for the next batch, unless
-    /// it is the first), then decodes them, in parallel when there are several.
-    fn read_batch(&mut self) {
+    /// it is the first). A framing error ends the batch and waits in `pending`.
+    fn read_batch(&mut self) -> Vec<RawPacket> {
         let mut batch: Vec<RawPacket> = Vec::new();
         let (mut bytes, mut bound) = (0usize, 0u64);
         loop {
@@ -288,30 +329,7 @@ impl<R: Read> AedatReader<R> {
                 break;
             }
         }
-        let (streams, c, name) = (&self.streams[..], self.compression, self.name.as_str());
-        let decode = |p: &RawPacket| {
-            let r = SCRATCH.with_borrow_mut(|buf| {
-                let r = decode_packet(streams, c, name, p.stream, p.at + 8, &p.raw, buf);
-                if buf.len() > KEEP_SCRATCH {
-                    *buf = Vec::new();
-                }
-                r
-            });
-            (p.at, p.at + 8 + p.raw.len() as u64, r)
-        };
-        if batch.len() > 1 && rayon::current_num_threads() > 1 {
-            let mut done = Vec::with_capacity(batch.len());
-            batch.par_iter().map(decode).collect_into_vec(&mut done);
-            self.ready.extend(done);
-        } else {
-            self.ready.extend(batch.iter().map(decode));
-        }
-        self.spare.extend(
-            batch
-                .into_iter()
-                .map(|p| p.raw)
-                .filter(|r| r.capacity() <= KEEP_SCRATCH),
-        );
+        batch
     }
 
     /// Reads the next 8-byte packet header: `(offset, stream, size)`, or `None` at the end of the
@@ -612,6 +630,33 @@ pub fn decode_event_packet(buf: &[u8], out: &mut Vec<Event>) -> Result<(), Aedat
         ));
     }
     Ok(())
+}
+
+/// Decompresses and decodes `batch` (in parallel when it holds several packets and rayon has
+/// several threads): (header offset, end offset, packet) of each, in file order.
+fn decode_batch(
+    streams: &[StreamInfo],
+    compression: Compression,
+    name: &str,
+    batch: &[RawPacket],
+) -> Vec<(u64, u64, Result<Packet, AedatError>)> {
+    let decode = |p: &RawPacket| {
+        let r = SCRATCH.with_borrow_mut(|buf| {
+            let r = decode_packet(streams, compression, name, p.stream, p.at + 8, &p.raw, buf);
+            if buf.len() > KEEP_SCRATCH {
+                *buf = Vec::new();
+            }
+            r
+        });
+        (p.at, p.at + 8 + p.raw.len() as u64, r)
+    };
+    if batch.len() > 1 && rayon::current_num_threads() > 1 {
+        let mut done = Vec::with_capacity(batch.len());
+        batch.par_iter().map(decode).collect_into_vec(&mut done);
+        done
+    } else {
+        batch.iter().map(decode).collect()
+    }
 }
 
 /// Decodes `n` raw 16-byte event structs; returns (OR of all x and y, max x, max y) so the caller
