@@ -11,7 +11,7 @@ use super::schema::{
     self, EventPacket, FileDataTable, FrameTable, ImuPacket, IoHeader, TriggerPacket,
 };
 use super::{AedatError, Compression, MAGIC, Packet, StreamInfo, StreamKind, info};
-use crate::types::{Event, Frame, Imu, PixelFormat, Trigger};
+use crate::types::{Event, Frame, PixelFormat, Trigger};
 use rayon::prelude::*;
 
 /// The largest IOHeader accepted (the info node XML of a few streams is a few KiB).
@@ -564,20 +564,15 @@ fn decode_packet(
         }
         StreamKind::Imu => {
             let p = schema::verified::<ImuPacket>(buf).map_err(fb_err)?;
-            let samples = p
-                .elements()
-                .map(|v| {
-                    v.iter()
-                        .map(|s| Imu {
-                            t_us: s.timestamp(),
-                            temperature_c: s.value(1),
-                            accel_g: [s.value(2), s.value(3), s.value(4)],
-                            gyro_dps: [s.value(5), s.value(6), s.value(7)],
-                            mag_ut: [s.value(8), s.value(9), s.value(10)],
-                        })
-                        .collect()
-                })
-                .unwrap_or_default();
+            let samples = p.samples().map_err(|pos| {
+                AedatError::format(
+                    name,
+                    at,
+                    format!(
+                        "an IMUS packet whose IMU tables lie within it and within their sizes; the one at byte {pos} of the decompressed packet does not"
+                    ),
+                )
+            })?;
             Ok(Packet::Imu { stream, samples })
         }
         StreamKind::Triggers => {

@@ -4,6 +4,7 @@
 //! Field `N` of a table lives in vtable slot `4 + 2 N`. Accessors are only reachable through
 //! [`verified`], which runs the verifier first, so the `unsafe` reads below stay in bounds.
 
+use crate::Imu;
 use flatbuffers::{
     FlatBufferBuilder, Follow, ForwardsUOffset, InvalidFlatbuffer, Push, PushAlignment,
     SimpleToVerifyInSlice, Table, Vector, Verifiable, Verifier, VerifierOptions, WIPOffset,
@@ -270,62 +271,89 @@ pub(crate) fn build_events(fbb: &mut FlatBufferBuilder<'static>, events: &[Event
 }
 
 table_type!(
-    /// One `IMU` table.
-    ImuTable
-);
-
-impl Verifiable for ImuTable<'_> {
-    fn run_verifier(v: &mut Verifier, pos: usize) -> Result<(), InvalidFlatbuffer> {
-        let mut t = v
-            .visit_table(pos)?
-            .visit_field::<i64>("timestamp", slot(0), false)?;
-        for i in 1..=10 {
-            t = t.visit_field::<f32>("imu value", slot(i), false)?;
-        }
-        t.finish();
-        Ok(())
-    }
-}
-
-impl ImuTable<'_> {
-    pub(crate) fn timestamp(&self) -> i64 {
-        self.scalar(0, 0i64)
-    }
-    /// Field `i` in 1..=10: temperature, accelerometer x/y/z, gyroscope x/y/z, magnetometer x/y/z.
-    pub(crate) fn value(&self, i: u16) -> f32 {
-        self.scalar(i, 0f32)
-    }
-}
-
-table_type!(
     /// `IMUPacket` (identifier IMUS).
     ImuPacket
 );
 
 impl Verifiable for ImuPacket<'_> {
     fn run_verifier(v: &mut Verifier, pos: usize) -> Result<(), InvalidFlatbuffer> {
+        // The vector of the sample tables' offsets; the tables themselves are read with checked
+        // reads by `ImuPacket::samples` rather than verified here (see there).
         v.visit_table(pos)?
-            .visit_field::<ForwardsUOffset<Vector<'_, ForwardsUOffset<ImuTable>>>>(
-                "elements",
-                slot(0),
-                false,
-            )?
+            .visit_field::<ForwardsUOffset<Vector<'_, u32>>>("elements", slot(0), false)?
             .finish();
         Ok(())
     }
 }
 
-impl<'a> ImuPacket<'a> {
-    pub(crate) fn elements(&self) -> Option<Vector<'a, ForwardsUOffset<ImuTable<'a>>>> {
-        // SAFETY: verified as a vector of IMU tables.
-        unsafe {
+impl ImuPacket<'_> {
+    /// The samples of the packet's `IMU` tables, in order. Each table is read with bounds-checked
+    /// reads, no `unsafe`, instead of a pass of the flatbuffers verifier over its 11 fields first:
+    /// that pass's per-field bookkeeping cost about a tenth of decoding the real DAVIS346 file.
+    /// `Err` gives the byte offset in the packet of a table that is not a valid `IMU` table.
+    pub(crate) fn samples(&self) -> Result<Vec<Imu>, usize> {
+        let buf = self.0.buf();
+        // SAFETY: verified as a vector of u32 (the tables' offsets, each from its own slot).
+        let Some(v) = (unsafe {
             self.0
-                .get::<ForwardsUOffset<Vector<'a, ForwardsUOffset<ImuTable<'a>>>>>(slot(0), None)
-        }
+                .get::<ForwardsUOffset<Vector<'_, u32>>>(slot(0), None)
+        }) else {
+            return Ok(Vec::new());
+        };
+        let start = v.bytes().as_ptr() as usize - buf.as_ptr() as usize;
+        (0..v.len())
+            .map(|i| {
+                let at = start + 4 * i;
+                let table = at.checked_add(v.get(i) as usize).ok_or(at)?;
+                read_imu(buf, table).ok_or(table)
+            })
+            .collect()
     }
 }
 
-/// Builds a size-prefixed IMUS buffer; `samples` holds (timestamp, the 10 values of [`ImuTable::value`]).
+/// The `IMU` table at byte `t` of `buf`, read as the flatbuffers format lays it out (an i32 back to
+/// its vtable; the vtable's byte size, the table's byte size, then one u16 offset per field, 0 or
+/// past the vtable's end for a field left at its default), every read checked against `buf` and
+/// every field against the table's size. `None` for a table that breaks any of this.
+fn read_imu(buf: &[u8], t: usize) -> Option<Imu> {
+    let bytes = |p: usize, n: usize| buf.get(p..p.checked_add(n)?);
+    let u16_at = |p: usize| Some(u16::from_le_bytes(bytes(p, 2)?.try_into().ok()?));
+    let back = i32::from_le_bytes(bytes(t, 4)?.try_into().ok()?);
+    let vt = usize::try_from(i64::try_from(t).ok()? - i64::from(back)).ok()?;
+    let (vt_len, t_len) = (usize::from(u16_at(vt)?), usize::from(u16_at(vt + 2)?));
+    if vt_len < 4 || vt_len % 2 != 0 || t_len < 4 {
+        return None;
+    }
+    bytes(vt, vt_len)?;
+    bytes(t, t_len)?;
+    let field = |i: u16, size: usize| -> Option<Option<&[u8]>> {
+        let e = usize::from(slot(i));
+        if e + 2 > vt_len {
+            return Some(None);
+        }
+        match usize::from(u16_at(vt + e)?) {
+            0 => Some(None),
+            off if off + size <= t_len => Some(Some(&buf[t + off..t + off + size])),
+            _ => None,
+        }
+    };
+    let f32_at = |i: u16| -> Option<f32> {
+        Some(field(i, 4)?.map_or(0.0, |b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])))
+    };
+    let t_us = field(0, 8)?.map_or(0, |b| {
+        i64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]])
+    });
+    Some(Imu {
+        t_us,
+        temperature_c: f32_at(1)?,
+        accel_g: [f32_at(2)?, f32_at(3)?, f32_at(4)?],
+        gyro_dps: [f32_at(5)?, f32_at(6)?, f32_at(7)?],
+        mag_ut: [f32_at(8)?, f32_at(9)?, f32_at(10)?],
+    })
+}
+
+/// Builds a size-prefixed IMUS buffer; `samples` holds (timestamp, then temperature, accelerometer
+/// x/y/z, gyroscope x/y/z, magnetometer x/y/z: fields 1..=10 of the `IMU` table).
 pub(crate) fn build_imu(fbb: &mut FlatBufferBuilder<'static>, samples: &[(i64, [f32; 10])]) {
     fbb.reset();
     let mut offs = Vec::with_capacity(samples.len());
@@ -544,5 +572,72 @@ mod tests {
         // Defaults are forced in: compression NONE (0) is stored, not implied.
         let n = build_io_header(0, -1, "<dv/>");
         assert_eq!(n.len(), a.len());
+    }
+
+    /// The IMUS buffer of `samples`, the byte offset of each element of its vector of table
+    /// offsets, and of each sample's table.
+    fn imu_buffer(samples: &[(i64, [f32; 10])]) -> (Vec<u8>, Vec<usize>, Vec<usize>) {
+        let mut fbb = FlatBufferBuilder::new();
+        build_imu(&mut fbb, samples);
+        let buf = fbb.finished_data().to_vec();
+        let p = verified::<ImuPacket>(&buf).unwrap();
+        // SAFETY: verified as a vector of u32.
+        let v = unsafe {
+            p.0.get::<ForwardsUOffset<Vector<'_, u32>>>(slot(0), None)
+                .unwrap()
+        };
+        let start = v.bytes().as_ptr() as usize - buf.as_ptr() as usize;
+        let elems: Vec<usize> = (0..v.len()).map(|i| start + 4 * i).collect();
+        let tables = elems
+            .iter()
+            .enumerate()
+            .map(|(i, e)| e + v.get(i) as usize)
+            .collect();
+        (buf, elems, tables)
+    }
+
+    #[test]
+    fn imu_tables_read_back_and_a_broken_one_is_an_error_at_its_byte() {
+        let samples = [
+            (
+                7,
+                [21.5, 0.0, -1.0, 0.25, 1.5, -2.5, 3.0, 40.0, -41.0, 42.0],
+            ),
+            (-3, [0.0; 10]),
+        ];
+        let (buf, elems, tables) = imu_buffer(&samples);
+        let read = |b: &[u8]| verified::<ImuPacket>(b).unwrap().samples();
+        let got = read(&buf).unwrap();
+        assert_eq!(got.len(), 2);
+        let (t, v) = samples[0];
+        assert_eq!(got[0].t_us, t);
+        assert_eq!(got[0].temperature_c, v[0]);
+        assert_eq!(got[0].accel_g, [v[1], v[2], v[3]]);
+        assert_eq!(got[0].gyro_dps, [v[4], v[5], v[6]]);
+        assert_eq!(got[0].mag_ut, [v[7], v[8], v[9]]);
+        // Every field of the second sample is its default, so the builder stored none of them.
+        assert_eq!(got[1].t_us, -3);
+        assert_eq!((got[1].temperature_c, got[1].mag_ut), (0.0, [0.0; 3]));
+
+        // The first table's vtable pointer sent before the buffer's start.
+        let t0 = tables[0];
+        let mut bad = buf.clone();
+        bad[t0..t0 + 4].copy_from_slice(&i32::MAX.to_le_bytes());
+        assert_eq!(read(&bad).unwrap_err(), t0);
+        // Its table claimed longer than the buffer.
+        let back = i32::from_le_bytes(buf[t0..t0 + 4].try_into().unwrap());
+        let vt = (t0 as i64 - i64::from(back)) as usize;
+        let mut bad = buf.clone();
+        bad[vt + 2..vt + 4].copy_from_slice(&u16::MAX.to_le_bytes());
+        assert_eq!(read(&bad).unwrap_err(), t0);
+        // A field (the timestamp) placed past the end of its table.
+        let mut bad = buf.clone();
+        let t_len = u16::from_le_bytes(buf[vt + 2..vt + 4].try_into().unwrap());
+        bad[vt + 4..vt + 6].copy_from_slice(&(t_len - 4).to_le_bytes());
+        assert_eq!(read(&bad).unwrap_err(), t0);
+        // The second table's offset sent past the buffer's end.
+        let mut bad = buf.clone();
+        bad[elems[1]..elems[1] + 4].copy_from_slice(&(buf.len() as u32).to_le_bytes());
+        assert_eq!(read(&bad).unwrap_err(), elems[1] + buf.len());
     }
 }
