@@ -2,7 +2,8 @@
 //! (next to this file), on top of the `flatbuffers` crate's verifier.
 //!
 //! Field `N` of a table lives in vtable slot `4 + 2 N`. Accessors are only reachable through
-//! [`verified`], which runs the verifier first, so the `unsafe` reads below stay in bounds.
+//! [`verified`], which runs the verifier first, so the `unsafe` reads below stay in bounds. The
+//! one exception is the IMU sample table, read with checked reads and no `unsafe` ([`read_imu`]).
 
 use crate::Imu;
 use flatbuffers::{
