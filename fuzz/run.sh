@@ -32,9 +32,10 @@ if ! cargo +nightly fuzz --version >/dev/null 2>&1; then
   fi
 fi
 
-# The sanitizer is off: every crate fuzzed is safe Rust over verified flatbuffers, and an
-# AddressSanitizer build of burn/tract on 2 cores would cost more than the fuzzing. Wraps are
-# caught by the overflow checks fuzz/Cargo.toml turns on for the project's crates.
+# The sanitizer is off: every crate fuzzed is safe Rust (over verified flatbuffers, and checked
+# reads of the IMU tables), and an AddressSanitizer build of burn/tract on 2 cores would cost
+# more than the fuzzing. Wraps are caught by the overflow checks fuzz/Cargo.toml turns on for the
+# project's crates.
 FUZZ=(cargo +nightly fuzz)
 FLAGS=(-s none --target-dir "$FUZZ_TARGET")
 # A cold nightly build of burn and tract takes most of an hour on 2 cores: past the budget the
