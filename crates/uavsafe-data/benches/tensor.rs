@@ -94,11 +94,10 @@ fn tonic_rate(ev: &[Event]) -> Result<f64, String> {
         return Err(String::from_utf8_lossy(&out.stderr).into_owned());
     }
     // One JSON line, {"rate": events per second}.
-    let text = String::from_utf8_lossy(&out.stdout);
-    text.trim()
-        .strip_prefix("{\"rate\":")
-        .and_then(|r| r.trim_end_matches('}').trim().parse().ok())
-        .ok_or_else(|| format!("tonic output: {text}"))
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).map_err(|e| e.to_string())?;
+    v["rate"]
+        .as_f64()
+        .ok_or_else(|| format!("tonic output: {v}"))
 }
 
 fn rate<F: FnMut()>(mut f: F) -> f64 {

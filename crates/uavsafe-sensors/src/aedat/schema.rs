@@ -293,21 +293,16 @@ impl ImuPacket<'_> {
     /// that pass's per-field bookkeeping cost about a tenth of decoding the real DAVIS346 file.
     /// `Err` gives the byte offset in the packet of a table that is not a valid `IMU` table.
     pub(crate) fn samples(&self) -> Result<Vec<Imu>, usize> {
-        let buf = self.0.buf();
-        // SAFETY: verified as a vector of u32 (the tables' offsets, each from its own slot).
+        // SAFETY: verified as a vector of u32, which is what a vector of table offsets is:
+        // following an offset reads only that u32, and `read_imu` reads the table with checks.
         let Some(v) = (unsafe {
             self.0
-                .get::<ForwardsUOffset<Vector<'_, u32>>>(slot(0), None)
+                .get::<ForwardsUOffset<Vector<'_, ForwardsUOffset<Table<'_>>>>>(slot(0), None)
         }) else {
             return Ok(Vec::new());
         };
-        let start = v.bytes().as_ptr() as usize - buf.as_ptr() as usize;
-        (0..v.len())
-            .map(|i| {
-                let at = start + 4 * i;
-                let table = at.checked_add(v.get(i) as usize).ok_or(at)?;
-                read_imu(buf, table).ok_or(table)
-            })
+        v.iter()
+            .map(|t| read_imu(self.0.buf(), t.loc()).ok_or(t.loc()))
             .collect()
     }
 }
@@ -576,7 +571,8 @@ mod tests {
     }
 
     /// The IMUS buffer of `samples`, the byte offset of each element of its vector of table
-    /// offsets, and of each sample's table.
+    /// offsets, and of each sample's table: worked out from the format by hand (element `i` at the
+    /// vector's data + 4 i, its table that element's u32 further on), not by `samples`.
     fn imu_buffer(samples: &[(i64, [f32; 10])]) -> (Vec<u8>, Vec<usize>, Vec<usize>) {
         let mut fbb = FlatBufferBuilder::new();
         build_imu(&mut fbb, samples);
