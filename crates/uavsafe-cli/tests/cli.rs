@@ -527,6 +527,106 @@ fn tiny_experiment_runs_end_to_end_resumes_and_survives_sigkill() {
     assert_same_outcome(&out_dir, &killed_dir, &logs);
 }
 
+/// Two folds (the two challenging fly acquisitions of a four-acquisition dataset, the paper's
+/// fold rule), two models, one seed: the experiment writes an interim report after its first
+/// fold, and `--report` writes one of the folds done without training the others.
+#[test]
+fn an_unfinished_experiment_has_an_interim_report_and_report_trains_nothing() {
+    use uavsafe_experiment::{ExperimentPlan, FoldPlan, ModelKind};
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("exp");
+    let mut plan = ExperimentPlan::tiny();
+    plan.sim.only = Some(
+        ["h-wall-1", "f-wall-1", "f-aisles-1", "f-aisles-gate-1"]
+            .map(String::from)
+            .to_vec(),
+    );
+    plan.folds = FoldPlan::Paper;
+    plan.models = vec![ModelKind::Saul, ModelKind::RgbOnly];
+    plan.conditions.clear();
+    let plan_file = dir.path().join("plan.toml");
+    std::fs::write(&plan_file, toml::to_string_pretty(&plan).unwrap()).unwrap();
+
+    let run = bin()
+        .args(["experiment", "--plan"])
+        .arg(&plan_file)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "experiment failed:\n{log}");
+    assert!(
+        log.contains("writing the interim report of folds 1–1 of 2"),
+        "{log}"
+    );
+    let results = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap()
+    };
+    let fold_names = |r: &serde_json::Value| -> Vec<String> {
+        let run = &r["runs"][0];
+        run["folds"]
+            .as_array()
+            .unwrap_or_else(|| panic!("{run}"))
+            .iter()
+            .map(|f| f["name"].as_str().unwrap().to_string())
+            .collect()
+    };
+    let whole = results();
+    assert!(
+        whole.get("interim").is_none(),
+        "the whole report is not interim"
+    );
+    assert_eq!(fold_names(&whole), ["fold-1", "fold-2"]);
+    let frames = |r: &serde_json::Value| r["runs"][0]["pooled"]["frames"].as_u64().unwrap();
+
+    // Fold 2 undone: its predictions gone, as if the experiment had been stopped in it.
+    let fold2: Vec<PathBuf> = ["saul", "rgb_only"]
+        .iter()
+        .map(|m| out.join(format!("runs/{m}/seed-0/fold-2/predictions.json")))
+        .collect();
+    for p in &fold2 {
+        std::fs::remove_file(p).unwrap();
+    }
+    let look = bin()
+        .args(["experiment", "--report", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&look.stderr);
+    assert!(look.status.success(), "--report failed:\n{log}");
+    assert!(log.contains("writing the report of 1 of 2 folds"), "{log}");
+    assert!(log.contains("interim: 1 of 2 folds"), "{log}");
+    assert!(
+        fold2.iter().all(|p| !p.exists()),
+        "--report predicted:\n{log}"
+    );
+    let r = results();
+    assert_eq!(r["interim"]["folds_done"], serde_json::json!(["fold-1"]));
+    assert_eq!(r["interim"]["folds_total"], 2);
+    // Every figure rests on the first fold's test frames alone.
+    assert_eq!(fold_names(&r), ["fold-1"]);
+    assert!(frames(&r) > 0 && frames(&r) < frames(&whole));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.starts_with("# uavsafe experiment report (interim: 1 of 2 folds)"),
+        "{md}"
+    );
+
+    let empty = dir.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let none = bin()
+        .args(["experiment", "--report", "--out"])
+        .arg(&empty)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&none.stderr);
+    assert!(
+        !none.status.success() && err.contains("no plan.toml"),
+        "{err}"
+    );
+}
+
 #[test]
 fn paper_preset_dry_run_prints_the_plan_without_running_it() {
     let dir = tempfile::tempdir().unwrap();

@@ -21,4 +21,4 @@ pub use error::EvalError;
 pub use folds::{FoldData, FoldEvaluation, Summary, evaluate_folds};
 pub use metrics::{BBox, IOU_THRESHOLD, Prediction, Truth, iou};
 pub use pr::{PeakF1, PrCurve, PrPoint};
-pub use report::{Results, RunResult, StageTime, Vocabulary, write_report};
+pub use report::{Interim, Results, RunResult, StageTime, Vocabulary, write_report};

@@ -168,6 +168,19 @@ pub struct Results {
     /// of the training frames): the floor a trained model must clear.
     #[serde(default)]
     pub prior_peak_f1: Option<f64>,
+    /// Set while the experiment has test folds still to do: the figures cover only the folds
+    /// listed. `None` (and absent from results.json) once every fold is in.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interim: Option<Interim>,
+}
+
+/// Which folds an interim report covers.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Interim {
+    /// The folds whose every run has its test predictions, in plan order: all the report reads.
+    pub folds_done: Vec<String>,
+    /// Folds in the plan.
+    pub folds_total: usize,
 }
 
 impl Results {
@@ -215,6 +228,7 @@ impl Results {
             conditions: BTreeMap::new(),
             stages: BTreeMap::new(),
             prior_peak_f1: None,
+            interim: None,
         })
     }
 
@@ -546,7 +560,22 @@ fn claims_md(o: &mut String, r: &Results) {
 /// The text of report.md (plots as returned by the plotting step).
 fn render_markdown(r: &Results, plots: &[(String, String, Labels)], names: &Vocabulary) -> String {
     let mut o = String::new();
-    o.push_str("# uavsafe experiment report\n\n");
+    match &r.interim {
+        None => o.push_str("# uavsafe experiment report\n\n"),
+        Some(i) => {
+            let _ = writeln!(
+                o,
+                "# uavsafe experiment report (interim: {} of {} folds)\n\n\
+                 **Interim.** The experiment has folds still to train: every figure below covers the \
+                 test frames of {} only, and its intervals and verdicts are those of fewer test \
+                 recordings than the plan's. Running the same command again goes on where it \
+                 stopped and replaces this report with the whole one.\n",
+                i.folds_done.len(),
+                i.folds_total,
+                i.folds_done.join(", ")
+            );
+        }
+    }
     let seeds: std::collections::BTreeSet<u64> = r.runs.iter().map(|x| x.seed).collect();
     let _ = writeln!(
         o,

@@ -10,8 +10,8 @@ use uavsafe_eval::plot::{
 };
 use uavsafe_eval::report::{PrFigure, Table};
 use uavsafe_eval::{
-    BootstrapConfig, Claim, FoldData, MeanStd, PrCurve, Prediction, Results, RunResult, StageTime,
-    Truth, Verdict, Vocabulary, evaluate_folds, write_report,
+    BootstrapConfig, Claim, FoldData, Interim, MeanStd, PrCurve, Prediction, Results, RunResult,
+    StageTime, Truth, Verdict, Vocabulary, evaluate_folds, write_report,
 };
 
 /// The paper's names, as uavsafe-experiment gives them (this crate knows none of its own).
@@ -142,6 +142,7 @@ fn hand_made() -> Results {
             ),
         ]),
         prior_peak_f1: Some(0.125),
+        interim: None,
     }
 }
 
@@ -210,6 +211,35 @@ fn report_md_holds_the_paper_form_table_and_gain_rows() {
     // results.json round-trips.
     let back = Results::load_json(&dir.path().join("results.json")).unwrap();
     assert_eq!(back, hand_made());
+}
+
+#[test]
+fn an_interim_report_says_so_and_names_its_folds() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = hand_made();
+    write_report(dir.path(), &whole, &names()).unwrap();
+    let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(md.starts_with("# uavsafe experiment report\n") && !md.contains("Interim"));
+    let json = std::fs::read_to_string(dir.path().join("results.json")).unwrap();
+    assert!(
+        !json.contains("interim"),
+        "a whole report has no interim field"
+    );
+
+    let mut part = hand_made();
+    part.interim = Some(Interim {
+        folds_done: vec!["fold-1".into(), "fold-2".into()],
+        folds_total: 5,
+    });
+    write_report(dir.path(), &part, &names()).unwrap();
+    let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(
+        md.starts_with("# uavsafe experiment report (interim: 2 of 5 folds)\n"),
+        "{md}"
+    );
+    assert!(md.contains("test frames of fold-1, fold-2 only"), "{md}");
+    let back = Results::load_json(&dir.path().join("results.json")).unwrap();
+    assert_eq!(back.interim, part.interim);
 }
 
 #[test]

@@ -47,6 +47,11 @@ pub struct Args {
     /// With --dry-run: print the plan and estimate as one JSON object.
     #[arg(long, requires = "dry_run")]
     pub json: bool,
+    /// Write the report of the folds done so far in --out (an interim report while folds are
+    /// still to train) and exit, training nothing; the plan is the folder's plan.toml. Safe
+    /// beside a running experiment: it only reads runs and rewrites the report files.
+    #[arg(long, conflicts_with_all = ["dry_run", "plan", "seeds"], requires = "out")]
+    pub report: bool,
 }
 
 /// Runs the subcommand.
@@ -105,6 +110,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return Ok(());
     }
     let out = args.out.clone().context("--out is required")?;
+    if args.report {
+        let results = uavsafe_experiment::report_so_far(&out, args.data.as_deref(), &mut |e| {
+            if let Event::Stage(s) = e {
+                eprintln!("{s}");
+            }
+            ControlFlow::Continue(())
+        })
+        .with_context(|| format!("report of the experiment in {}", out.display()))?;
+        print_results(&out, &results);
+        return Ok(());
+    }
     let ctx = Context {
         plan,
         data: args.data,
@@ -154,8 +170,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(b) = runs {
         b.finish_and_clear();
     }
+    print_results(&out, &results);
+    Ok(())
+}
+
+/// Where the report went, and each model's pooled peak F1 per sensor set.
+fn print_results(out: &std::path::Path, results: &uavsafe_eval::Results) {
+    let part = results.interim.as_ref().map_or(String::new(), |i| {
+        format!(
+            ", interim: {} of {} folds",
+            i.folds_done.len(),
+            i.folds_total
+        )
+    });
     eprintln!(
-        "wrote {}/report.md and results.json ({:.0} s)",
+        "wrote {}/report.md and results.json ({:.0} s{part})",
         out.display(),
         results.wall_s
     );
@@ -166,5 +195,4 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .collect();
         println!("{model:>13}: {}", cells.join("  "));
     }
-    Ok(())
 }

@@ -124,9 +124,63 @@ pub(crate) fn ensure_conditions(
             })
             .collect::<Result<Vec<()>, ExperimentError>>()?;
     }
+    check_labels(ctx, layout, data, &tests, &mut result);
+    Ok(result)
+}
+
+/// The plan's test conditions whose recordings of the test acquisitions of `folds` exist, checked
+/// as [`ensure_conditions`] checks them, with nothing simulated: for a report of an experiment
+/// that is still running. A condition not simulated yet is left out, with a note.
+pub(crate) fn ready_conditions(
+    ctx: &Context,
+    layout: &Layout,
+    data: &Path,
+    folds: &[Fold],
+) -> Result<ConditionData, ExperimentError> {
+    let mut result = ConditionData {
+        ready: Vec::new(),
+        notes: Vec::new(),
+    };
+    let mut tests: Vec<&String> = folds.iter().flat_map(|f| &f.test).collect();
+    tests.sort();
+    tests.dedup();
+    let mut plan = ctx.plan.clone();
+    plan.conditions.retain(|c| {
+        let simulated = tests.iter().all(|name| {
+            layout
+                .condition(&c.key)
+                .join(name)
+                .join("recording.toml")
+                .is_file()
+        });
+        if !simulated {
+            result.notes.push(format!(
+                "Test condition `{}` is not in this report: its test recordings are not all simulated yet.",
+                c.key
+            ));
+        }
+        simulated
+    });
+    let ctx = Context {
+        plan,
+        ..ctx.clone()
+    };
+    check_labels(&ctx, layout, data, &tests, &mut result);
+    Ok(result)
+}
+
+/// Adds every plan condition to `result.ready`, with a note for each whose labels differ from the
+/// clean recordings' on some of `tests`.
+fn check_labels(
+    ctx: &Context,
+    layout: &Layout,
+    data: &Path,
+    tests: &[&String],
+    result: &mut ConditionData,
+) {
     for c in &ctx.plan.conditions {
         let mut differ = Vec::new();
-        for name in &tests {
+        for name in tests {
             let a = fs::read(data.join(name).join(uavsafe_data::recording::LABELS_FILE));
             let b = fs::read(
                 layout
@@ -147,7 +201,6 @@ pub(crate) fn ensure_conditions(
         }
         result.ready.push(c.clone());
     }
-    Ok(result)
 }
 
 /// The conditions' keys, comma separated, for a note.

@@ -87,11 +87,6 @@ impl Layout {
         self.out.join("wall_s")
     }
 
-    /// `OUT/results.json`.
-    pub(crate) fn results(&self) -> PathBuf {
-        self.out.join(uavsafe_eval::report::RESULTS_JSON)
-    }
-
     /// `OUT/samples/`: the sample frames.
     pub(crate) fn samples(&self) -> PathBuf {
         self.out.join("samples")

@@ -21,6 +21,8 @@
 //! OUT/runs/MODEL/seed-S/FOLD/                   one training run (uavsafe-nn checkpoint layout)
 //! OUT/runs/MODEL/seed-S/FOLD/predictions.json   its test predictions under every sensor set
 //! OUT/results.json, OUT/report.md, OUT/*.png|svg, OUT/samples/*.png
+//!                                               the report; after each fold but the last an
+//!                                               interim one over the folds done so far
 //! ```
 //!
 //! One module per stage, in the order [`run`] calls them: `layout` (the paths above, built in
@@ -144,14 +146,14 @@ pub fn run(
 
     let total = ctx.plan.models.len() * ctx.plan.seeds.len() * folds.len();
     let mut index = 0;
-    for fold in &folds {
+    for (i, fold) in folds.iter().enumerate() {
         let fold_data = FoldData {
             data_dir: &data_dir,
             fold,
             conditions: &conditions.ready,
             calibration: calibration.as_ref(),
         };
-        run_fold(
+        let trained = run_fold(
             ctx,
             &layout,
             &fold_data,
@@ -160,26 +162,173 @@ pub fn run(
             &mut stages,
             on_event,
         )?;
+        // A long experiment shows what it has after each fold it finishes, so that one stopped
+        // overnight still has a report; the whole one replaces it at the end.
+        if trained && i + 1 < folds.len() {
+            let _ = on_event(Event::Stage(format!(
+                "writing the interim report of folds 1–{} of {}",
+                i + 1,
+                folds.len()
+            )));
+            let r = Reporting {
+                ctx,
+                layout: &layout,
+                data_dir: &data_dir,
+                calibration: calibration.as_ref(),
+                conditions: &conditions,
+            };
+            r.write(
+                &folds[..=i],
+                folds.len(),
+                &mut stages,
+                previous_wall,
+                Some(started),
+            )?;
+        }
     }
 
     let _ = on_event(Event::Stage("aggregating".into()));
-    let clock = Clock::start();
-    let mut results = report(
+    let r = Reporting {
         ctx,
-        &layout,
-        &data_dir,
+        layout: &layout,
+        data_dir: &data_dir,
+        calibration: calibration.as_ref(),
+        conditions: &conditions,
+    };
+    r.write(
         &folds,
-        calibration.as_ref(),
-        &conditions,
-    )?;
-    timing::add(&mut stages, "report", clock.elapsed());
-    results.stages = stages.clone();
-    results.wall_s = previous_wall + started.elapsed().as_secs_f64();
-    results.save_json(&layout.results())?;
-    uavsafe_eval::write_report(layout.out(), &results, &crate::names::vocabulary())?;
-    write_wall(&layout, results.wall_s)?;
-    write_timings(&layout, &stages)?;
-    Ok(results)
+        folds.len(),
+        &mut stages,
+        previous_wall,
+        Some(started),
+    )
+}
+
+/// Writes the report of the folds that are complete so far (every run of the fold has its test
+/// predictions) without training, predicting or simulating anything: a look at an experiment
+/// that is still running, or was stopped. The plan is the folder's own `plan.toml`; with every
+/// fold complete this is the experiment's whole report, else an interim one
+/// ([`uavsafe_eval::Interim`]). An error when the folder holds no experiment or no fold is
+/// complete.
+pub fn report_so_far(
+    out: &Path,
+    data: Option<&Path>,
+    on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
+) -> Result<Results, ExperimentError> {
+    let layout = Layout::new(out);
+    let plan_path = layout.plan();
+    if !plan_path.is_file() {
+        return Err(ExperimentError::Plan(format!(
+            "{}: no experiment here (no plan.toml); give the --out of an experiment",
+            out.display()
+        )));
+    }
+    let plan = ExperimentPlan::load(&plan_path)?;
+    plan.validate()?;
+    let data_dir = match data {
+        Some(d) => d.to_path_buf(),
+        None => layout.data(),
+    };
+    let manifest = DatasetManifest::load(&data_dir)?;
+    let folds = plan.make_folds(&manifest)?;
+    let done: Vec<Fold> = folds
+        .iter()
+        .filter(|f| {
+            plan.models.iter().all(|&m| {
+                plan.seeds.iter().all(|&s| {
+                    predict::predictions_complete(&layout.predictions(m, s, &f.name), &plan)
+                })
+            })
+        })
+        .cloned()
+        .collect();
+    if done.is_empty() {
+        return Err(ExperimentError::Plan(format!(
+            "{}: no fold has the test predictions of all its {} runs yet; nothing to report",
+            out.display(),
+            plan.models.len() * plan.seeds.len()
+        )));
+    }
+    let ctx = Context {
+        plan,
+        data: data.map(Path::to_path_buf),
+        out: out.to_path_buf(),
+        revision: String::new(),
+        backend: BackendConfig::default(),
+        jobs: None,
+    };
+    let mut note = |line: String| {
+        let _ = on_event(Event::Stage(line));
+    };
+    let calibration =
+        uavsafe_pipeline::ensure_calibration(&data_dir, layout.out(), Some(&mut note))?;
+    let conditions = conditions::ready_conditions(&ctx, &layout, &data_dir, &done)?;
+    let mut stages = read_timings(&layout);
+    let _ = on_event(Event::Stage(format!(
+        "writing the report of {} of {} folds",
+        done.len(),
+        folds.len()
+    )));
+    let r = Reporting {
+        ctx: &ctx,
+        layout: &layout,
+        data_dir: &data_dir,
+        calibration: calibration.as_ref(),
+        conditions: &conditions,
+    };
+    // The times are the experiment's so far; this look adds nothing to them.
+    r.write(&done, folds.len(), &mut stages, read_wall(&layout), None)
+}
+
+/// What a report is written from, besides the folds it covers.
+struct Reporting<'a> {
+    ctx: &'a Context,
+    layout: &'a Layout,
+    data_dir: &'a Path,
+    calibration: Option<&'a Calibration>,
+    conditions: &'a ConditionData,
+}
+
+impl Reporting<'_> {
+    /// Aggregates the runs of `folds` (of `folds_total` in the plan) and writes results.json,
+    /// report.md and the figures; interim when `folds` are fewer than the plan's. With
+    /// `started` (this invocation's start) the report's time goes into `stages` and the wall time
+    /// since into `wall_s`, both saved; without, they are reported as they are.
+    fn write(
+        &self,
+        folds: &[Fold],
+        folds_total: usize,
+        stages: &mut BTreeMap<String, StageTime>,
+        previous_wall: f64,
+        started: Option<Instant>,
+    ) -> Result<Results, ExperimentError> {
+        let clock = Clock::start();
+        let mut results = report(
+            self.ctx,
+            self.layout,
+            self.data_dir,
+            folds,
+            self.calibration,
+            self.conditions,
+        )?;
+        if folds.len() < folds_total {
+            results.interim = Some(uavsafe_eval::Interim {
+                folds_done: folds.iter().map(|f| f.name.clone()).collect(),
+                folds_total,
+            });
+        }
+        if started.is_some() {
+            timing::add(stages, "report", clock.elapsed());
+        }
+        results.stages = stages.clone();
+        results.wall_s = previous_wall + started.map_or(0.0, |t| t.elapsed().as_secs_f64());
+        uavsafe_eval::write_report(self.layout.out(), &results, &crate::names::vocabulary())?;
+        if started.is_some() {
+            write_wall(self.layout, results.wall_s)?;
+            write_timings(self.layout, stages)?;
+        }
+        Ok(results)
+    }
 }
 
 /// What one fold's stages read besides the plan.
@@ -192,7 +341,7 @@ struct FoldData<'a> {
 }
 
 /// One fold: the runs still to do are trained (after their tensors are cached), then predict.
-/// `index` counts the experiment's runs so far, of `total`.
+/// `index` counts the experiment's runs so far, of `total`. `true` when it trained any run.
 fn run_fold(
     ctx: &Context,
     layout: &Layout,
@@ -201,7 +350,7 @@ fn run_fold(
     total: usize,
     stages: &mut BTreeMap<String, StageTime>,
     on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
-) -> Result<(), ExperimentError> {
+) -> Result<bool, ExperimentError> {
     let fold = f.fold;
     let _ = on_event(Event::Stage(format!(
         "fold {}: train on {} recordings, validate on {}, test on {}",
@@ -216,7 +365,7 @@ fn run_fold(
     )));
     let pending = train::pending_runs(ctx, layout, fold, index, total, on_event)?;
     if pending.is_empty() {
-        return Ok(());
+        return Ok(false);
     }
     let _ = on_event(Event::Stage(format!("indexing fold {}", fold.name)));
     let clock = Clock::start();
@@ -231,7 +380,8 @@ fn run_fold(
 
     let models = train::train_fold(ctx, &d, &pending, total, stages, on_event)?;
     write_timings(layout, stages)?;
-    predict::predict_fold(ctx, layout, &d, &pending, &models, stages)
+    predict::predict_fold(ctx, layout, &d, &pending, &models, stages)?;
+    Ok(true)
 }
 
 /// The results of all runs with what the report shows besides them: learning curves, sample
