@@ -77,11 +77,52 @@ impl Fire {
         }
     }
 
-    /// `[N, inplanes, H, W]` → `[N, expand1x1 + expand3x3, H, W]`.
+    /// `[N, inplanes, H, W]` → `[N, expand1x1 + expand3x3, H, W]`: on a flex device one
+    /// operation of the backend ([`crate::fire_op`]), elsewhere burn's convolutions.
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        if self.takes_fire_op(&x) {
+            let wb = |c: &Conv2d| {
+                let b = c.bias.as_ref().expect("takes_fire_op checked the biases");
+                (c.weight.val(), b.val())
+            };
+            return crate::fire_op::fire(
+                x,
+                wb(&self.squeeze),
+                wb(&self.expand1x1),
+                wb(&self.expand3x3),
+            );
+        }
+        self.forward_composed(x)
+    }
+
+    /// [`Fire::forward`] as burn's convolutions, ReLUs and a concatenation on every backend.
+    pub fn forward_composed(&self, x: Tensor<4>) -> Tensor<4> {
         let s = relu(conv2d(&self.squeeze, x));
         let a = relu(conv2d(&self.expand1x1, s.clone()));
         let b = relu(conv2d(&self.expand3x3, s));
         Tensor::cat(vec![a, b], 1)
+    }
+
+    /// Whether [`Fire::forward`] runs as the flex backend's Fire operation: an `f32` input on a
+    /// flex device (with or without autodiff) and the layers the operation computes (1×1 squeeze
+    /// and expand, 3×3 expand with padding 1, stride 1, biases).
+    pub fn takes_fire_op(&self, x: &Tensor<4>) -> bool {
+        let plain = |c: &Conv2d, k: usize, pad: usize| {
+            c.kernel_size == [k, k]
+                && c.stride == [1, 1]
+                && c.dilation == [1, 1]
+                && c.groups == 1
+                && c.bias.is_some()
+                && match c.padding {
+                    PaddingConfig2d::Valid => pad == 0,
+                    PaddingConfig2d::Explicit(t, l, b, r) => [t, l, b, r] == [pad; 4],
+                    PaddingConfig2d::Same => false,
+                }
+        };
+        x.device().without_autodiff() == Device::flex()
+            && x.dtype() == burn::tensor::DType::F32
+            && plain(&self.squeeze, 1, 0)
+            && plain(&self.expand1x1, 1, 0)
+            && plain(&self.expand3x3, 3, 1)
     }
 }

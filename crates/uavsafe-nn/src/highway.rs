@@ -36,9 +36,10 @@ impl CrossFusionHighway {
 
     /// `[N, 3, H, W]` → one map per resolution level (after each of the backbone's pools).
     pub fn forward(&self, x: Tensor<4>) -> [Tensor<4>; LEVELS] {
-        let h0 = self.pool.forward(self.stem.forward(x));
-        let h1 = self.pool.forward(h0.clone());
-        let h2 = self.pool.forward(h1.clone());
+        let pool = |p: &MaxPool2d, x| crate::max_pool::max_pool(p, x);
+        let h0 = pool(&self.pool, pool(&self.stem, x));
+        let h1 = pool(&self.pool, h0.clone());
+        let h2 = pool(&self.pool, h1.clone());
         [h0, h1, h2]
     }
 }

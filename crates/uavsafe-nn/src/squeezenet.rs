@@ -182,7 +182,7 @@ impl SqueezeNet {
         let mut x = relu(conv2d(&self.conv1, x));
         let mut fires = self.fires.iter();
         for level in 0..LEVELS {
-            x = self.pool.forward(x);
+            x = crate::max_pool::max_pool(&self.pool, x);
             if let Some(t) = taps {
                 x = Tensor::cat(vec![x, t[level].clone()], 1);
             }
