@@ -211,10 +211,11 @@ fn one() -> usize {
 }
 
 /// Training samples (forward, berHu, backward, Adam step) per CPU-second and input pixel ×
-/// pixels: `uavsafe bench train --height 65 --width 86` measured 90 samples per CPU-second (user +
-/// sys) on this project's 2-core machine at batch 16 and 32 alike; the cost scales with the pixel
-/// count (full resolution measured 4.6 samples per CPU-second, 16× the pixels).
-const TRAIN_SAMPLE_PIXELS_PER_CPU_S: f64 = 90.0 * 65.0 * 86.0;
+/// pixels: `uavsafe bench train --height 65 --width 86 --steps 60` measured 176 samples per
+/// CPU-second (user + sys) on one thread and 185 on two, on this project's 2-core machine at batch
+/// 16; the cost scales with the pixel count (full resolution: 12.3 samples per CPU-second on one
+/// thread, 16× the pixels).
+const TRAIN_SAMPLE_PIXELS_PER_CPU_S: f64 = 175.0 * 65.0 * 86.0;
 /// The share of frames with a person in view in a simulated acquisition of the quick preset's
 /// length (`cargo run -p uavsafe-sim --example label_share -- 8 1`: 67.7 % at 8 s); the box phase
 /// trains on those frames alone.
@@ -614,13 +615,15 @@ impl ExperimentPlan {
     ///   walk out of view and back (a person cut by the image edge) is half of what is seen. Three
     ///   challenging fly acquisitions are the test set (one per test background, so a claim's
     ///   interval rests on three acquisitions, not one), three more are validation.
-    /// - 16 box + 4 presence epochs over every 4th frame (another quarter the next epoch), with
+    /// - 24 box + 6 presence epochs over every 4th frame (another quarter the next epoch), with
     ///   augmentation that keeps the channels aligned ([`ExperimentPlan::cpu_augment`]). The
     ///   models trained with modality dropout learn slowest: on the validation acquisitions
     ///   (seed 0) SAUL boxed 0.31 of the person frames at IoU ≥ 0.5 after 12 + 2 epochs and 0.40
     ///   after 24 + 6, its validation peak F1 rising from 0.36 to 0.47 (BlackIn 0.29 to 0.49),
-    ///   while RGB-only was at 0.55 and 0.64 already after 12 + 2. 16 + 4 is what the 30-minute
-    ///   budget holds with two seeds.
+    ///   while RGB-only was at 0.55 and 0.64 already after 12 + 2; at 48 + 8 SAUL's best
+    ///   validation peak F1 rose further (seeds 0 and 1: 0.40 and 0.51 at 16 + 4, 0.48 and 0.52).
+    ///   So the preset trains about as long as the 30-minute budget holds with two seeds, with
+    ///   minutes to spare for a slower machine: 24 + 6 on flex's Fire and pool operations.
     /// - The learning rate restarts its half cosine at every curriculum stage
     ///   ([`LrSchedule::CosinePerStage`]): SAUL's second stage, the first to show the network RGB
     ///   on nine frames in ten, then starts on full steps. At 18 + 4 epochs (seed 0) it gave a
@@ -642,8 +645,8 @@ impl ExperimentPlan {
                 seed: 1,
             },
             downscale: 4,
-            epochs_box: 16,
-            epochs_presence: 4,
+            epochs_box: 24,
+            epochs_presence: 6,
             batch_size: 16,
             learning_rate: 1e-3,
             seeds: vec![0, 1],
@@ -663,7 +666,7 @@ impl ExperimentPlan {
     /// table at 10 s per acquisition, the paper's 5 folds (each tests on one challenging fly
     /// acquisition and validates on three others), 3 seeds, the five models: 75 runs, each with
     /// the quick preset's recipe over more data (every 3rd frame of 26 acquisitions × 10 s
-    /// instead of every 4th of 24 × 8 s, 16 + 4 epochs). `--dry-run` prints its cost.
+    /// instead of every 4th of 24 × 8 s, 24 + 6 epochs). `--dry-run` prints its cost.
     pub fn study() -> Self {
         ExperimentPlan {
             preset: "study".into(),
@@ -673,8 +676,8 @@ impl ExperimentPlan {
                 seed: 1,
             },
             downscale: 4,
-            epochs_box: 16,
-            epochs_presence: 4,
+            epochs_box: 24,
+            epochs_presence: 6,
             batch_size: 16,
             learning_rate: 1e-3,
             seeds: vec![0, 1, 2],
