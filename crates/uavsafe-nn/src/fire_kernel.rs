@@ -97,6 +97,22 @@ pub struct FireGrads {
     pub be3: Vec<f32>,
 }
 
+impl FireGrads {
+    /// Zero parameter gradients of `shape` and an empty input gradient.
+    fn zeros(shape: &FireShape) -> Self {
+        let FireShape { c, s, e1, e3, .. } = *shape;
+        FireGrads {
+            x: Vec::new(),
+            ws: vec![0.0; s * c],
+            bs: vec![0.0; s],
+            we1: vec![0.0; e1 * s],
+            be1: vec![0.0; e1],
+            we3: vec![0.0; e3 * s * 9],
+            be3: vec![0.0; e3],
+        }
+    }
+}
+
 /// A row-major or strided view of a matrix: its slice, row stride and column stride.
 #[derive(Clone, Copy)]
 struct Mat<'a> {
@@ -355,15 +371,7 @@ pub fn backward(
         "Fire kernel: saved squeeze length"
     );
     if n == 0 {
-        return FireGrads {
-            x: Vec::new(),
-            ws: vec![0.0; s * c],
-            bs: vec![0.0; s],
-            we1: vec![0.0; e1 * s],
-            be1: vec![0.0; e1],
-            we3: vec![0.0; e3 * s * 9],
-            be3: vec![0.0; e3],
-        };
+        return FireGrads::zeros(shape);
     }
 
     // Per sample: the output gradient through the ReLUs (kept for the weight gradients), the
@@ -431,15 +439,7 @@ pub fn backward(
     let parts: Vec<FireGrads> = (0..groups)
         .into_par_iter()
         .map(|gi| {
-            let mut acc = FireGrads {
-                x: Vec::new(),
-                ws: vec![0.0; s * c],
-                bs: vec![0.0; s],
-                we1: vec![0.0; e1 * s],
-                be1: vec![0.0; e1],
-                we3: vec![0.0; e3 * s * 9],
-                be3: vec![0.0; e3],
-            };
+            let mut acc = FireGrads::zeros(shape);
             let mut col = vec![0.0; s * 9 * p];
             for i in gi * per_group..((gi + 1) * per_group).min(n) {
                 let g = &g[i * e * p..(i + 1) * e * p];

@@ -10,9 +10,10 @@ use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Autodiff, Backend, Flex, backend_extension};
-use burn::tensor::{DType, Shape, Tensor, TensorData};
+use burn::tensor::Tensor;
 
 use crate::fire_kernel::{self, FireForward, FireShape, FireWeights};
+use crate::flex_tensor::{tensor, values};
 
 /// Backends with a Fire operation: `x` `[n, c, h, w]`, the squeeze 1×1 weight and bias, the 1×1
 /// expand weight and bias, the 3×3 (padding 1) expand weight and bias, all `f32`.
@@ -29,16 +30,6 @@ pub trait FireBackend: Backend {
         we3: FloatTensor<Self>,
         be3: FloatTensor<Self>,
     ) -> FloatTensor<Self>;
-}
-
-/// The contiguous `f32` values of a flex tensor.
-fn values(t: &FlexTensor) -> FlexTensor {
-    assert_eq!(t.dtype(), DType::F32, "Fire op: f32 tensors only");
-    t.to_contiguous()
-}
-
-fn tensor(v: Vec<f32>, shape: impl Into<Shape>) -> FlexTensor {
-    FlexTensor::from_data(TensorData::new(v, shape.into()))
 }
 
 /// The operands of one call, contiguous, and their sizes.

@@ -16,6 +16,7 @@ pub mod error;
 pub mod fire;
 pub mod fire_kernel;
 pub mod fire_op;
+mod flex_tensor;
 pub mod gemm_conv;
 pub mod heads;
 pub mod highway;

@@ -21,6 +21,8 @@ use burn::nn::pool::MaxPool2d;
 use burn::tensor::{DType, Device, Tensor, TensorData};
 use rayon::prelude::*;
 
+use crate::flex_tensor::values;
+
 /// Output length of a window of `k` at stride `s` over `l` values without padding; in ceil mode a
 /// last partial window counts unless it would start past the input (torch's rule). `None` when
 /// not even one window fits.
@@ -214,8 +216,7 @@ fn pool_shape(x: &FlexTensor, k: usize, s: usize, ceil: bool) -> PoolShape {
 }
 
 fn run(x: &FlexTensor, k: usize, s: usize, ceil: bool) -> (FlexTensor, Vec<u32>, PoolShape) {
-    assert_eq!(x.dtype(), DType::F32, "max pool: f32 tensors only");
-    let x = x.to_contiguous();
+    let x = values(x);
     let d = x.layout().shape().to_vec();
     let p = pool_shape(&x, k, s, ceil);
     let (out, arg) = forward(&p, x.storage::<f32>());
@@ -242,7 +243,7 @@ impl Backward<Flex, 1> for MaxPoolNode {
         grads: &mut Gradients,
         _checkpointer: &mut Checkpointer,
     ) {
-        let grad = grads.consume::<Flex>(&ops.node).to_contiguous();
+        let grad = values(&grads.consume::<Flex>(&ops.node));
         let (arg, p, dims) = ops.state;
         if let [Some(node)] = ops.parents {
             let dx = backward(&p, &arg, grad.storage::<f32>());
@@ -350,6 +351,24 @@ mod tests {
             let ours = grads_of(&pool, &x, &r, true);
             let burn = grads_of(&pool, &x, &r, false);
             assert_eq!(ours, burn, "k {k} s {s} ceil {ceil} {h}×{w}");
+        }
+    }
+
+    #[test]
+    fn a_view_inside_a_larger_tensor_is_read_where_it_lies() {
+        // The highway pools channels 3–5 of the input: for one sample that slice is contiguous
+        // but starts 3 planes into the buffer (and for channels 0–2 it stops short of its end).
+        let device = Device::flex();
+        let pool = MaxPool2dConfig::new([3, 3]).with_strides([2, 2]).init();
+        let x = Tensor::<4>::random([1, 6, 9, 11], Distribution::Normal(0.0, 1.0), &device);
+        for first in [0, 3] {
+            let view = x.clone().narrow(1, first, 3);
+            let copy = Tensor::<4>::from_data(view.clone().into_data(), &device);
+            assert_eq!(
+                max_pool(&pool, view).into_data(),
+                pool.forward(copy).into_data(),
+                "channels {first}.."
+            );
         }
     }
 

@@ -146,6 +146,13 @@ pub fn run(
 
     let total = ctx.plan.models.len() * ctx.plan.seeds.len() * folds.len();
     let mut index = 0;
+    let reporting = Reporting {
+        ctx,
+        layout: &layout,
+        data_dir: &data_dir,
+        calibration: calibration.as_ref(),
+        conditions: &conditions,
+    };
     for (i, fold) in folds.iter().enumerate() {
         let fold_data = FoldData {
             data_dir: &data_dir,
@@ -170,14 +177,7 @@ pub fn run(
                 i + 1,
                 folds.len()
             )));
-            let r = Reporting {
-                ctx,
-                layout: &layout,
-                data_dir: &data_dir,
-                calibration: calibration.as_ref(),
-                conditions: &conditions,
-            };
-            r.write(
+            reporting.write(
                 &folds[..=i],
                 folds.len(),
                 &mut stages,
@@ -188,14 +188,7 @@ pub fn run(
     }
 
     let _ = on_event(Event::Stage("aggregating".into()));
-    let r = Reporting {
-        ctx,
-        layout: &layout,
-        data_dir: &data_dir,
-        calibration: calibration.as_ref(),
-        conditions: &conditions,
-    };
-    r.write(
+    reporting.write(
         &folds,
         folds.len(),
         &mut stages,
