@@ -49,6 +49,7 @@ pub(crate) fn aggregate(
         conditions,
         &uavsafe_eval::BootstrapConfig::default(),
     )?;
+    results.notes.extend(blind_sensor_notes(&ctx.plan, &kept));
     // The test labels are those of any run (the claims checked that they agree): the first's.
     let first = ctx.plan.models.first().zip(ctx.plan.seeds.first());
     if let Some(preds) = first.and_then(|(&m, &s)| kept.get(&(m, s))) {
@@ -160,6 +161,69 @@ fn prior_baseline(
         })
         .collect();
     Ok(uavsafe_eval::evaluate_folds(&data)?.pooled.peak_f1.f1)
+}
+
+/// Share of test frames at or above which a model whose predictions do not change when a sensor
+/// it reads fails is said to ignore that sensor: a model that uses a sensor changes its score or
+/// box on nearly every frame when the sensor's channels become zero.
+const BLIND_SHARE: f64 = 0.95;
+
+/// One line per (model, sensor) where the model reads the sensor's channels but its predictions
+/// with that sensor alone failed are those with every sensor working on at least [`BLIND_SHARE`]
+/// of the test frames, for some seed: such a model has learned to do without the sensor, and its
+/// figures under that fault are its all-sensor figures. Single-sensor models are not listed for
+/// the sensors they never see.
+pub(crate) fn blind_sensor_notes(plan: &ExperimentPlan, runs: &RunTable) -> Vec<String> {
+    const NAMES: [&str; 3] = ["RGB camera", "event camera", "radar"];
+    let all = crate::sensor_set::SensorSet::All;
+    let mut notes = Vec::new();
+    for &model in &plan.models {
+        let (first, count) = model.variant().input_channels();
+        for &set in &plan.sensor_sets {
+            let failed: Vec<usize> = (0..3).filter(|&m| !set.working()[m]).collect();
+            let [m] = failed[..] else { continue };
+            let range = &uavsafe_data::tensor::MODALITY_CHANNELS[m];
+            if range.end <= first || range.start >= first + count {
+                continue;
+            }
+            let mut per_seed = Vec::new();
+            for &seed in &plan.seeds {
+                let Some(preds) = runs.get(&(model, seed)) else {
+                    continue;
+                };
+                let (mut same, mut total) = (0usize, 0usize);
+                for p in preds {
+                    if let (Some(a), Some(b)) = (p.sensors.get(all.key()), p.sensors.get(set.key()))
+                    {
+                        same += a.iter().zip(b).filter(|(a, b)| a == b).count();
+                        total += a.len().min(b.len());
+                    }
+                }
+                per_seed.push((seed, same, total));
+            }
+            let blind: Vec<String> = per_seed
+                .iter()
+                .filter(|&&(_, same, total)| total > 0 && same as f64 >= BLIND_SHARE * total as f64)
+                .map(|(seed, ..)| seed.to_string())
+                .collect();
+            if !blind.is_empty() {
+                let counts: Vec<String> = per_seed
+                    .iter()
+                    .map(|(seed, same, total)| format!("{same} of {total} (seed {seed})"))
+                    .collect();
+                notes.push(format!(
+                    "{} ignores the {} with {} {}: with that sensor failed, its predictions are those with every sensor working on {} test frames, so its `{}` figures there are its all-sensor figures.",
+                    model.key(),
+                    NAMES[m],
+                    if blind.len() == 1 { "seed" } else { "seeds" },
+                    blind.join(" and "),
+                    counts.join(", "),
+                    set.key()
+                ));
+            }
+        }
+    }
+    notes
 }
 
 /// The report's first notes: the preset's settings, how the tables aggregate, the radar
@@ -283,6 +347,66 @@ mod tests {
         let mean = v.iter().sum::<f64>() / n;
         let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
         (mean, var.sqrt())
+    }
+
+    #[test]
+    fn a_model_whose_predictions_do_not_change_without_a_sensor_is_said_to_ignore_it() {
+        let sets = [SensorSet::All, SensorSet::RgbFault, SensorSet::NoDvs];
+        let mut p = plan(&[0, 1]);
+        p.models = vec![ModelKind::Saul, ModelKind::RgbOnly];
+        p.sensor_sets = sets.to_vec();
+        let mut runs = RunTable::new();
+        for model in [ModelKind::Saul, ModelKind::RgbOnly] {
+            for seed in [0, 1] {
+                // Every set gives the same predictions: blind to RGB and DVS alike, except
+                // SAUL seed 1 under the RGB fault, which changes 2 of 10 scores (80 %).
+                let mut r = run(&sets, 5, 5);
+                if model == ModelKind::Saul && seed == 1 {
+                    let v = r.sensors.get_mut(SensorSet::RgbFault.key()).unwrap();
+                    v[0].score = 0.1;
+                    v[1].score = 0.2;
+                }
+                runs.insert((model, seed), vec![r]);
+            }
+        }
+        let notes = blind_sensor_notes(&p, &runs);
+        assert_eq!(notes.len(), 3, "{notes:?}");
+        assert!(
+            notes[0].starts_with("saul ignores the RGB camera with seed 0:")
+                && notes[0].contains("10 of 10 (seed 0), 8 of 10 (seed 1)"),
+            "{}",
+            notes[0]
+        );
+        assert!(
+            notes[1].starts_with("saul ignores the event camera"),
+            "{}",
+            notes[1]
+        );
+        // RGB-only reads its camera (and is listed while its predictions do not change), never
+        // the event camera (never listed for it).
+        assert!(
+            notes[2].starts_with("rgb_only ignores the RGB camera"),
+            "{}",
+            notes[2]
+        );
+        let mut changed = runs.clone();
+        for seed in [0, 1] {
+            let r = &mut changed.get_mut(&(ModelKind::RgbOnly, seed)).unwrap()[0];
+            for v in r.sensors.get_mut(SensorSet::RgbFault.key()).unwrap() {
+                v.score = 0.0;
+            }
+        }
+        assert_eq!(blind_sensor_notes(&p, &changed), notes[..2]);
+        // Both seeds changing on most frames: nothing to say.
+        for seed in [0, 1] {
+            for key in [SensorSet::RgbFault.key(), SensorSet::NoDvs.key()] {
+                let r = &mut changed.get_mut(&(ModelKind::Saul, seed)).unwrap()[0];
+                for v in r.sensors.get_mut(key).unwrap() {
+                    v.score *= 0.5;
+                }
+            }
+        }
+        assert!(blind_sensor_notes(&p, &changed).is_empty());
     }
 
     #[test]
