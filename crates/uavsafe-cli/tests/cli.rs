@@ -588,11 +588,14 @@ fn an_unfinished_experiment_has_an_interim_report_and_report_trains_nothing() {
     for p in &fold2 {
         std::fs::remove_file(p).unwrap();
     }
-    let look = bin()
-        .args(["experiment", "--report", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let report = |dir: &Path| {
+        bin()
+            .args(["experiment", "--report", "--out"])
+            .arg(dir)
+            .output()
+            .unwrap()
+    };
+    let look = report(&out);
     let log = String::from_utf8_lossy(&look.stderr);
     assert!(look.status.success(), "--report failed:\n{log}");
     assert!(log.contains("writing the report of 1 of 2 folds"), "{log}");
@@ -615,11 +618,7 @@ fn an_unfinished_experiment_has_an_interim_report_and_report_trains_nothing() {
 
     let empty = dir.path().join("empty");
     std::fs::create_dir_all(&empty).unwrap();
-    let none = bin()
-        .args(["experiment", "--report", "--out"])
-        .arg(&empty)
-        .output()
-        .unwrap();
+    let none = report(&empty);
     let err = String::from_utf8_lossy(&none.stderr);
     assert!(
         !none.status.success() && err.contains("no plan.toml"),

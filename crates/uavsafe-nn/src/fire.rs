@@ -113,11 +113,7 @@ impl Fire {
                 && c.dilation == [1, 1]
                 && c.groups == 1
                 && c.bias.is_some()
-                && match c.padding {
-                    PaddingConfig2d::Valid => pad == 0,
-                    PaddingConfig2d::Explicit(t, l, b, r) => [t, l, b, r] == [pad; 4],
-                    PaddingConfig2d::Same => false,
-                }
+                && crate::gemm_conv::explicit_padding(c) == Some([pad; 4])
         };
         x.device().without_autodiff() == Device::flex()
             && x.dtype() == burn::tensor::DType::F32

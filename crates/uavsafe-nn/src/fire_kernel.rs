@@ -432,7 +432,10 @@ pub fn backward(
             },
         );
 
-    // Weight and bias gradients: sums over samples of products with the layer inputs.
+    // Weight and bias gradients: sums over samples of products with the layer inputs. The 3×3
+    // patches are built again rather than kept from the forward pass: kept, they would hold nine
+    // copies of every squeeze map per sample until the backward pass (some 50 MB per Fire at full
+    // resolution, batch 16), against about 1.5 % of a step to rebuild them.
     let per_group = n.div_ceil(GROUPS).max(1);
     let groups = n.div_ceil(per_group);
     let wt = threads_per_product(groups);

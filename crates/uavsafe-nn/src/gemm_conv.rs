@@ -47,7 +47,7 @@ pub fn takes_matmul_path(conv: &Conv2d, device: &Device) -> bool {
 }
 
 /// `[top, left, bottom, right]`; `None` for `Same`, which depends on the input size.
-fn explicit_padding(conv: &Conv2d) -> Option<[usize; 4]> {
+pub(crate) fn explicit_padding(conv: &Conv2d) -> Option<[usize; 4]> {
     match conv.padding {
         PaddingConfig2d::Valid => Some([0; 4]),
         PaddingConfig2d::Explicit(top, left, bottom, right) => Some([top, left, bottom, right]),

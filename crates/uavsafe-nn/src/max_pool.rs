@@ -305,7 +305,10 @@ mod tests {
 
     #[test]
     fn output_lengths_follow_torch() {
-        // torch.nn.MaxPool2d(3, 2, ceil_mode=True) on 32, 33, 4, 3; floor mode on 65.
+        // torch.nn.MaxPool2d(3, 2, ceil_mode=True): ceil((L − 3) / 2) + 1, minus one if the last
+        // window starts past L; floor mode on 65.
+        assert_eq!(out_len(31, 3, 2, true), Some(15));
+        assert_eq!(out_len(39, 3, 2, true), Some(19));
         assert_eq!(out_len(32, 3, 2, true), Some(16));
         assert_eq!(out_len(33, 3, 2, true), Some(16));
         assert_eq!(out_len(4, 3, 2, true), Some(2));

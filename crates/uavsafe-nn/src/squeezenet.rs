@@ -87,23 +87,11 @@ impl SqueezeNetVersion {
         let mut sizes = [[0; 2]; LEVELS + 1];
         sizes[0] = [conv(height)?, conv(width)?];
         for i in 1..=LEVELS {
-            sizes[i] = [pool_ceil(sizes[i - 1][0])?, pool_ceil(sizes[i - 1][1])?];
+            let pool = |l: usize| crate::max_pool::out_len(l, 3, 2, true);
+            sizes[i] = [pool(sizes[i - 1][0])?, pool(sizes[i - 1][1])?];
         }
         Some(sizes)
     }
-}
-
-/// Output length of torch's `MaxPool2d(3, stride=2, ceil_mode=True)` without padding.
-fn pool_ceil(l: usize) -> Option<usize> {
-    if l < 3 {
-        return None;
-    }
-    let mut out = (l - 3).div_ceil(2) + 1;
-    // torch drops a last window that would start past the input.
-    if (out - 1) * 2 >= l {
-        out -= 1;
-    }
-    Some(out)
 }
 
 /// The `MaxPool2d(3, stride 2, ceil_mode)` that ends each SqueezeNet resolution level.
@@ -200,16 +188,6 @@ impl SqueezeNet {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn pool_matches_torch_ceil_mode_formula() {
-        // torch: out = ceil((L - 3) / 2) + 1, minus one if the last window starts past L.
-        assert_eq!(pool_ceil(31), Some(15));
-        assert_eq!(pool_ceil(39), Some(19));
-        assert_eq!(pool_ceil(4), Some(2));
-        assert_eq!(pool_ceil(3), Some(1));
-        assert_eq!(pool_ceil(2), None);
-    }
 
     #[test]
     fn full_resolution_level_sizes() {

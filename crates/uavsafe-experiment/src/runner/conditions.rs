@@ -124,7 +124,7 @@ pub(crate) fn ensure_conditions(
             })
             .collect::<Result<Vec<()>, ExperimentError>>()?;
     }
-    check_labels(ctx, layout, data, &tests, &mut result);
+    check_labels(&ctx.plan.conditions, layout, data, &tests, &mut result);
     Ok(result)
 }
 
@@ -144,41 +144,42 @@ pub(crate) fn ready_conditions(
     let mut tests: Vec<&String> = folds.iter().flat_map(|f| &f.test).collect();
     tests.sort();
     tests.dedup();
-    let mut plan = ctx.plan.clone();
-    plan.conditions.retain(|c| {
-        let simulated = tests.iter().all(|name| {
-            layout
-                .condition(&c.key)
-                .join(name)
-                .join("recording.toml")
-                .is_file()
-        });
-        if !simulated {
-            result.notes.push(format!(
-                "Test condition `{}` is not in this report: its test recordings are not all simulated yet.",
-                c.key
-            ));
-        }
-        simulated
-    });
-    let ctx = Context {
-        plan,
-        ..ctx.clone()
-    };
-    check_labels(&ctx, layout, data, &tests, &mut result);
+    let simulated: Vec<TestCondition> = ctx
+        .plan
+        .conditions
+        .iter()
+        .filter(|c| {
+            let done = tests.iter().all(|name| {
+                layout
+                    .condition(&c.key)
+                    .join(name)
+                    .join("recording.toml")
+                    .is_file()
+            });
+            if !done {
+                result.notes.push(format!(
+                    "Test condition `{}` is not in this report: its test recordings are not all simulated yet.",
+                    c.key
+                ));
+            }
+            done
+        })
+        .cloned()
+        .collect();
+    check_labels(&simulated, layout, data, &tests, &mut result);
     Ok(result)
 }
 
-/// Adds every plan condition to `result.ready`, with a note for each whose labels differ from the
-/// clean recordings' on some of `tests`.
+/// Adds every one of `conditions` to `result.ready`, with a note for each whose labels differ
+/// from the clean recordings' on some of `tests`.
 fn check_labels(
-    ctx: &Context,
+    conditions: &[TestCondition],
     layout: &Layout,
     data: &Path,
     tests: &[&String],
     result: &mut ConditionData,
 ) {
-    for c in &ctx.plan.conditions {
+    for c in conditions {
         let mut differ = Vec::new();
         for name in tests {
             let a = fs::read(data.join(name).join(uavsafe_data::recording::LABELS_FILE));
