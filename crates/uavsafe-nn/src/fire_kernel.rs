@@ -83,17 +83,17 @@ pub struct FireForward {
 pub struct FireGrads {
     /// Of the input `[n, c, h, w]`.
     pub x: Vec<f32>,
-    /// Of the squeeze weight and bias.
+    /// Of the squeeze weight `[s, c, 1, 1]`.
     pub ws: Vec<f32>,
-    /// .
+    /// Of the squeeze bias `[s]`.
     pub bs: Vec<f32>,
-    /// Of the 1×1 expand weight and bias.
+    /// Of the 1×1 expand weight `[e1, s, 1, 1]`.
     pub we1: Vec<f32>,
-    /// .
+    /// Of its bias `[e1]`.
     pub be1: Vec<f32>,
-    /// Of the 3×3 expand weight and bias.
+    /// Of the 3×3 expand weight `[e3, s, 3, 3]`.
     pub we3: Vec<f32>,
-    /// .
+    /// Of its bias `[e3]`.
     pub be3: Vec<f32>,
 }
 

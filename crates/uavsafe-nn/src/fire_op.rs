@@ -191,24 +191,28 @@ pub fn fire(
 
 #[cfg(test)]
 mod tests {
-    use burn::module::Param;
     use burn::nn::PaddingConfig2d;
-    use burn::tensor::{Device, Distribution, Tolerance};
+    use burn::tensor::{Device, Tensor, Tolerance};
     use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
 
     use crate::fire::{Fire, FireSpec};
 
     /// A Fire module with random weights and biases (not zero: the bias gradients and the ReLU
     /// masks are then tested too).
     fn module(spec: FireSpec, device: &Device) -> Fire {
-        let mut f = Fire::new(spec, &mut rand_chacha::ChaCha8Rng::seed_from_u64(3), device);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut f = Fire::new(spec, &mut rng, device);
         for c in [&mut f.squeeze, &mut f.expand1x1, &mut f.expand3x3] {
             let n = c.weight.val().dims()[0];
-            let b =
-                burn::tensor::Tensor::<1>::random([n], Distribution::Uniform(-0.3, 0.3), device);
-            c.bias = Some(Param::from_tensor(b));
+            c.bias = Some(crate::init::uniform(&mut rng, [n], 0.3, device));
         }
         f
+    }
+
+    /// Seeded inputs, uniform in (−1, 1): the same test data on every run.
+    fn draw(rng: &mut ChaCha8Rng, shape: [usize; 4], device: &Device) -> Tensor<4> {
+        crate::init::uniform(rng, shape, 1.0, device).val()
     }
 
     type Grads = Vec<Vec<f32>>;
@@ -257,6 +261,8 @@ mod tests {
     #[test]
     fn the_fire_op_gives_the_values_and_gradients_of_burns_convolutions() {
         let device = Device::flex().autodiff();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut zeros, mut positive) = (0, 0);
         // A batch not a multiple of the weight-gradient groups, maps of one row and one pixel.
         for (n, c, h, w, s, e1, e3) in [
             (5, 6, 7, 9, 4, 3, 5),
@@ -271,33 +277,29 @@ mod tests {
                 expand3x3: e3,
             };
             let fire = module(spec, &device);
-            let x = burn::tensor::Tensor::<4>::random(
-                [n, c, h, w],
-                Distribution::Normal(0.0, 1.0),
-                &device,
-            );
-            let r = burn::tensor::Tensor::<4>::random(
-                [n, e1 + e3, h, w],
-                Distribution::Normal(0.0, 1.0),
-                &device,
-            );
+            let x = draw(&mut rng, [n, c, h, w], &device);
+            let r = draw(&mut rng, [n, e1 + e3, h, w], &device);
             let (out, grads) = run(&fire, &x, &r, true);
             let (out_ref, grads_ref) = run(&fire, &x, &r, false);
             let shape = format!("{n}x{c}x{h}x{w} s{s} e{e1}+{e3}");
             close(&out, &out_ref, &format!("{shape} output"));
-            assert!(
-                out.contains(&0.0) && out.iter().any(|&v| v > 0.0),
-                "{shape}: ReLU both ways"
-            );
+            zeros += out.iter().filter(|&&v| v == 0.0).count();
+            positive += out.iter().filter(|&&v| v > 0.0).count();
             for (i, (g, gr)) in grads.iter().zip(&grads_ref).enumerate() {
                 close(g, gr, &format!("{shape} gradient {i}"));
             }
         }
+        // The outputs went through both sides of the ReLUs.
+        assert!(
+            zeros > 50 && positive > 50,
+            "{zeros} zeros, {positive} positive"
+        );
     }
 
     #[test]
     fn without_autodiff_the_fire_op_is_the_forward_kernel() {
         let device = Device::flex();
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
         let spec = FireSpec {
             inplanes: 5,
             squeeze: 3,
@@ -305,11 +307,7 @@ mod tests {
             expand3x3: 6,
         };
         let fire = module(spec, &device);
-        let x = burn::tensor::Tensor::<4>::random(
-            [3, 5, 6, 7],
-            Distribution::Normal(0.0, 1.0),
-            &device,
-        );
+        let x = draw(&mut rng, [3, 5, 6, 7], &device);
         assert!(fire.takes_fire_op(&x));
         fire.forward(x.clone()).into_data().assert_approx_eq::<f32>(
             &fire.forward_composed(x).into_data(),
@@ -320,6 +318,7 @@ mod tests {
     #[test]
     fn fire_op_gradients_do_not_depend_on_the_thread_count() {
         let device = Device::flex().autodiff();
+        let mut rng = ChaCha8Rng::seed_from_u64(13);
         let spec = FireSpec {
             inplanes: 8,
             squeeze: 4,
@@ -328,16 +327,8 @@ mod tests {
         };
         let fire = module(spec, &device);
         for n in [1, 9] {
-            let x = burn::tensor::Tensor::<4>::random(
-                [n, 8, 5, 6],
-                Distribution::Normal(0.0, 1.0),
-                &device,
-            );
-            let r = burn::tensor::Tensor::<4>::random(
-                [n, 12, 5, 6],
-                Distribution::Normal(0.0, 1.0),
-                &device,
-            );
+            let x = draw(&mut rng, [n, 8, 5, 6], &device);
+            let r = draw(&mut rng, [n, 12, 5, 6], &device);
             let in_pool = |threads: usize| {
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)

@@ -46,17 +46,17 @@ pub fn out_len(l: usize, k: usize, s: usize, ceil: bool) -> Option<usize> {
 pub struct PoolShape {
     /// Planes (batch × channels).
     pub planes: usize,
-    /// Input height and width.
+    /// Input height.
     pub h: usize,
-    /// .
+    /// Input width.
     pub w: usize,
     /// Window side.
     pub k: usize,
     /// Stride.
     pub s: usize,
-    /// Output height and width.
+    /// Output height ([`out_len`] of `h`).
     pub oh: usize,
-    /// .
+    /// Output width ([`out_len`] of `w`).
     pub ow: usize,
 }
 
@@ -299,7 +299,8 @@ pub fn max_pool(pool: &MaxPool2d, x: Tensor<4>) -> Tensor<4> {
 #[cfg(test)]
 mod tests {
     use burn::nn::pool::MaxPool2dConfig;
-    use burn::tensor::Distribution;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
 
     use super::*;
 
@@ -337,6 +338,7 @@ mod tests {
     #[test]
     fn values_and_gradients_are_burns() {
         let device = Device::flex().autodiff();
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
         for (k, s, ceil, h, w) in [
             (3, 2, true, 32, 42),
             (3, 2, true, 9, 4),
@@ -348,9 +350,9 @@ mod tests {
                 .with_ceil_mode(ceil)
                 .init();
             // Continuous values: no ties, so both must pick the same argmax.
-            let x = Tensor::<4>::random([2, 3, h, w], Distribution::Normal(0.0, 1.0), &device);
+            let x = crate::init::uniform(&mut rng, [2, 3, h, w], 1.0, &device).val();
             let [_, _, oh, ow] = pool.forward(x.clone()).dims();
-            let r = Tensor::<4>::random([2, 3, oh, ow], Distribution::Normal(0.0, 1.0), &device);
+            let r = crate::init::uniform(&mut rng, [2, 3, oh, ow], 1.0, &device).val();
             let ours = grads_of(&pool, &x, &r, true);
             let burn = grads_of(&pool, &x, &r, false);
             assert_eq!(ours, burn, "k {k} s {s} ceil {ceil} {h}×{w}");
@@ -362,8 +364,9 @@ mod tests {
         // The highway pools channels 3–5 of the input: for one sample that slice is contiguous
         // but starts 3 planes into the buffer (and for channels 0–2 it stops short of its end).
         let device = Device::flex();
+        let mut rng = ChaCha8Rng::seed_from_u64(22);
         let pool = MaxPool2dConfig::new([3, 3]).with_strides([2, 2]).init();
-        let x = Tensor::<4>::random([1, 6, 9, 11], Distribution::Normal(0.0, 1.0), &device);
+        let x = crate::init::uniform(&mut rng, [1, 6, 9, 11], 1.0, &device).val();
         for first in [0, 3] {
             let view = x.clone().narrow(1, first, 3);
             let copy = Tensor::<4>::from_data(view.clone().into_data(), &device);
