@@ -56,6 +56,15 @@ impl ModelKind {
         }
     }
 
+    /// Whether the plan's `warm_start` starts this model from the RGB-only one: the models that
+    /// read the RGB channels and more.
+    pub fn warm_starts(self) -> bool {
+        matches!(
+            self,
+            ModelKind::Blackin | ModelKind::Saul | ModelKind::EarlyFusion
+        )
+    }
+
     /// Training curriculum. A single-modality network gets none: dropping its only input would
     /// only teach it to output the prior.
     pub fn curriculum(self) -> Curriculum {
@@ -197,6 +206,15 @@ pub struct ExperimentPlan {
     /// Learning rate over each phase.
     #[serde(default)]
     pub lr_schedule: LrSchedule,
+    /// Learning-rate warm-up at the start of each schedule segment, a fraction of the phase (see
+    /// `TrainConfig::lr_warmup`).
+    #[serde(default)]
+    pub lr_warmup: f64,
+    /// Start every fusion model (BlackIn, SAUL, early fusion) from the RGB-only model of the same
+    /// seed and fold instead of random weights (`uavsafe_nn::warm_start`); needs `rgb_only` among
+    /// the models, whose runs then train first.
+    #[serde(default)]
+    pub warm_start: bool,
     /// Models to train.
     pub models: Vec<ModelKind>,
     /// Test-time sensor combinations.
@@ -307,6 +325,18 @@ impl ExperimentPlan {
                 "the plan needs at least one seed and one model".into(),
             ));
         }
+        if self.warm_start && !self.models.contains(&ModelKind::RgbOnly) {
+            return Err(ExperimentError::Plan(
+                "warm_start starts the fusion models from the RGB-only ones: add \"rgb_only\" to models"
+                    .into(),
+            ));
+        }
+        if !(0.0..1.0).contains(&self.lr_warmup) {
+            return Err(ExperimentError::Plan(format!(
+                "lr_warmup {} must be a fraction of a phase in [0, 1)",
+                self.lr_warmup
+            )));
+        }
         let mut keys: Vec<&str> = self.sensor_sets.iter().map(|s| s.key()).collect();
         for c in &self.conditions {
             c.parse()?;
@@ -341,6 +371,15 @@ impl ExperimentPlan {
             LrSchedule::Constant => {}
             LrSchedule::Cosine => d.push("The learning rate falls along half a cosine to 1 % of its start over each phase (the paper keeps it constant).".into()),
             LrSchedule::CosinePerStage => d.push("The learning rate falls along half a cosine to 1 % of its start over each stage of the modality-dropout curriculum, restarting at every stage (SAUL: each half of a phase; the paper keeps it constant).".into()),
+        }
+        if self.warm_start {
+            d.push("BlackIn, SAUL and early fusion start from the weights of the RGB-only model of the same seed and fold (the extra input channels at zero), not from random ones, so they train for its epochs and their own; the paper does not say how its models were initialised.".into());
+        }
+        if self.lr_warmup > 0.0 {
+            d.push(format!(
+                "The learning rate rises linearly from 1 % over the first {:.0} % of each phase, and again wherever the schedule restarts (the paper has no warm-up).",
+                100.0 * self.lr_warmup
+            ));
         }
         if self.batch_size != 32 {
             d.push(format!(
@@ -600,6 +639,8 @@ impl ExperimentPlan {
             frame_stride: 1,
             augment: Self::cpu_augment(),
             lr_schedule: LrSchedule::Cosine,
+            lr_warmup: 0.05,
+            warm_start: true,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
             conditions: TestCondition::standard(),
@@ -656,6 +697,8 @@ impl ExperimentPlan {
             frame_stride: 4,
             augment: Self::cpu_augment(),
             lr_schedule: LrSchedule::CosinePerStage,
+            lr_warmup: 0.05,
+            warm_start: true,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
             conditions: TestCondition::standard(),
@@ -687,6 +730,8 @@ impl ExperimentPlan {
             frame_stride: 3,
             augment: Self::cpu_augment(),
             lr_schedule: LrSchedule::CosinePerStage,
+            lr_warmup: 0.05,
+            warm_start: true,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
             conditions: TestCondition::standard(),
@@ -715,6 +760,8 @@ impl ExperimentPlan {
             frame_stride: 1,
             augment: Augment::NONE,
             lr_schedule: LrSchedule::Constant,
+            lr_warmup: 0.0,
+            warm_start: false,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
             conditions: TestCondition::standard(),
@@ -788,7 +835,7 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let mut plan = ExperimentPlan::quick();
         plan.epochs_presence = 7;
-        plan.models = vec![ModelKind::Saul];
+        plan.models = vec![ModelKind::Saul, ModelKind::RgbOnly];
         let good = dir.join("plan.toml");
         std::fs::write(&good, toml::to_string_pretty(&plan).unwrap()).unwrap();
         assert_eq!(ExperimentPlan::load(&good).unwrap(), plan);
@@ -823,6 +870,23 @@ mod tests {
             d.contains("learning rate 0.001") && d.contains("Batch 16") && d.contains("validation"),
             "{d}"
         );
+        assert!(
+            d.contains("start from the weights of the RGB-only model"),
+            "{d}"
+        );
+        assert!(d.contains("rises linearly"), "{d}");
+    }
+
+    #[test]
+    fn a_warm_start_without_its_rgb_only_source_is_refused() {
+        let mut p = ExperimentPlan::quick();
+        p.models.retain(|m| *m != ModelKind::RgbOnly);
+        let err = p.validate().unwrap_err().to_string();
+        assert!(err.contains("rgb_only"), "{err}");
+        p.warm_start = false;
+        p.validate().unwrap();
+        p.lr_warmup = 1.5;
+        assert!(p.validate().unwrap_err().to_string().contains("lr_warmup"));
     }
 
     #[test]

@@ -55,11 +55,24 @@ pub enum LrSchedule {
 impl LrSchedule {
     /// The rate at `progress` (fraction of the phase done) for base rate `lr`; `stages` are the
     /// phase's curriculum stages as (from, to) fractions, used by [`LrSchedule::CosinePerStage`].
-    pub fn at(self, lr: f64, progress: f64, stages: &[(f32, f32)]) -> f64 {
+    /// `warmup` (a fraction of the phase, 0 = none) scales the rate by a linear ramp from 1 % to
+    /// 100 % over the start of every segment: the phase, or under [`LrSchedule::CosinePerStage`]
+    /// each stage, where the rate restarts.
+    pub fn at(self, lr: f64, progress: f64, stages: &[(f32, f32)], warmup: f64) -> f64 {
         let x = progress.clamp(0.0, 1.0);
+        let (start, rate) = self.segment_rate(lr, x, stages);
+        if warmup > 0.0 {
+            rate * ((x - start) / warmup).clamp(0.01, 1.0)
+        } else {
+            rate
+        }
+    }
+
+    /// The start of the segment holding `x`, and the rate there before any warm-up.
+    fn segment_rate(self, lr: f64, x: f64, stages: &[(f32, f32)]) -> (f64, f64) {
         match self {
-            LrSchedule::Constant => lr,
-            LrSchedule::Cosine => half_cosine(lr, x),
+            LrSchedule::Constant => (0.0, lr),
+            LrSchedule::Cosine => (0.0, half_cosine(lr, x)),
             LrSchedule::CosinePerStage => {
                 // Stage boundaries cut the phase into segments (gaps between stages count as
                 // segments of their own), each with its own half cosine.
@@ -77,7 +90,7 @@ impl LrSchedule {
                     .partition_point(|&c| c as f32 <= xf)
                     .clamp(1, cuts.len() - 1);
                 let (a, b) = (cuts[k - 1], cuts[k]);
-                half_cosine(lr, ((x - a) / (b - a)).clamp(0.0, 1.0))
+                (a, half_cosine(lr, ((x - a) / (b - a)).clamp(0.0, 1.0)))
             }
         }
     }
@@ -128,6 +141,16 @@ pub struct TrainConfig {
     /// How the learning rate changes over each phase (constant by default, as in the paper).
     #[serde(default)]
     pub lr_schedule: LrSchedule,
+    /// Linear learning-rate warm-up at the start of every schedule segment, as a fraction of the
+    /// phase (0 = none, the paper). Adam's first steps move every weight by about the full rate
+    /// whatever its gradient; without batch normalisation that can push a whole squeeze layer
+    /// below zero for every input, and the network then routes around it.
+    #[serde(default)]
+    pub lr_warmup: f64,
+    /// A trained model (run folder, `model/` or checkpoint folder) whose weights start this run
+    /// instead of random ones (see `warm_start`): none by default, as in the paper.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_start: Option<std::path::PathBuf>,
     /// Backend.
     #[serde(default)]
     pub backend: BackendConfig,
@@ -167,6 +190,8 @@ impl TrainConfig {
             frame_stride: 1,
             augment: Augment::NONE,
             lr_schedule: LrSchedule::Constant,
+            lr_warmup: 0.0,
+            warm_start: None,
             backend: BackendConfig::default(),
         }
     }
@@ -222,6 +247,12 @@ impl TrainConfig {
                 self.adam_epsilon
             )));
         }
+        if !(0.0..1.0).contains(&self.lr_warmup) {
+            return Err(NnError::Config(format!(
+                "lr_warmup {} must be a fraction of the phase in [0, 1)",
+                self.lr_warmup
+            )));
+        }
         self.backend.validate()?;
         self.curriculum.validate()
     }
@@ -257,13 +288,15 @@ mod tests {
     #[test]
     fn cosine_schedule_starts_at_the_rate_and_ends_at_one_percent() {
         let lr = 1e-3;
-        assert_eq!(LrSchedule::Constant.at(lr, 0.7, &[]), lr);
+        assert_eq!(LrSchedule::Constant.at(lr, 0.7, &[], 0.0), lr);
         let c = LrSchedule::Cosine;
-        assert!((c.at(lr, 0.0, &[]) - lr).abs() < 1e-15);
-        assert!((c.at(lr, 1.0, &[]) - 0.01 * lr).abs() < 1e-15);
+        assert!((c.at(lr, 0.0, &[], 0.0) - lr).abs() < 1e-15);
+        assert!((c.at(lr, 1.0, &[], 0.0) - 0.01 * lr).abs() < 1e-15);
         // Half way down the cosine: the mean of the two ends.
-        assert!((c.at(lr, 0.5, &[]) - 0.505 * lr).abs() < 1e-12);
-        let steps: Vec<f64> = (0..=10).map(|k| c.at(lr, k as f64 / 10.0, &[])).collect();
+        assert!((c.at(lr, 0.5, &[], 0.0) - 0.505 * lr).abs() < 1e-12);
+        let steps: Vec<f64> = (0..=10)
+            .map(|k| c.at(lr, k as f64 / 10.0, &[], 0.0))
+            .collect();
         assert!(steps.windows(2).all(|w| w[1] < w[0]));
     }
 
@@ -274,20 +307,54 @@ mod tests {
         let halves = [(0.0, 0.5), (0.5, 1.0)];
         // Each half is a whole cosine of its own: full at its start, the midpoint value half way,
         // 1 % at its end.
-        assert!((c.at(lr, 0.0, &halves) - lr).abs() < 1e-15);
-        assert!((c.at(lr, 0.25, &halves) - 0.505 * lr).abs() < 1e-12);
-        assert!((c.at(lr, 0.5, &halves) - lr).abs() < 1e-15);
-        assert!((c.at(lr, 0.75, &halves) - 0.505 * lr).abs() < 1e-12);
-        assert!((c.at(lr, 1.0, &halves) - 0.01 * lr).abs() < 1e-15);
-        assert!(c.at(lr, 0.499, &halves) < 0.02 * lr);
+        assert!((c.at(lr, 0.0, &halves, 0.0) - lr).abs() < 1e-15);
+        assert!((c.at(lr, 0.25, &halves, 0.0) - 0.505 * lr).abs() < 1e-12);
+        assert!((c.at(lr, 0.5, &halves, 0.0) - lr).abs() < 1e-15);
+        assert!((c.at(lr, 0.75, &halves, 0.0) - 0.505 * lr).abs() < 1e-12);
+        assert!((c.at(lr, 1.0, &halves, 0.0) - 0.01 * lr).abs() < 1e-15);
+        assert!(c.at(lr, 0.499, &halves, 0.0) < 0.02 * lr);
         // Without stages, or with one stage over the phase, it is the plain cosine.
         for x in [0.0, 0.3, 0.5, 0.9, 1.0] {
-            let plain = LrSchedule::Cosine.at(lr, x, &[]);
-            assert!((c.at(lr, x, &[]) - plain).abs() < 1e-15);
-            assert!((c.at(lr, x, &[(0.0, 1.0)]) - plain).abs() < 1e-15);
+            let plain = LrSchedule::Cosine.at(lr, x, &[], 0.0);
+            assert!((c.at(lr, x, &[], 0.0) - plain).abs() < 1e-15);
+            assert!((c.at(lr, x, &[(0.0, 1.0)], 0.0) - plain).abs() < 1e-15);
         }
         // A gap between stages is a segment of its own.
-        assert!((c.at(lr, 0.6, &[(0.0, 0.6), (0.8, 1.0)]) - lr).abs() < 1e-15);
+        assert!((c.at(lr, 0.6, &[(0.0, 0.6), (0.8, 1.0)], 0.0) - lr).abs() < 1e-15);
+    }
+
+    #[test]
+    fn warm_up_ramps_every_segment_from_one_percent() {
+        let lr = 1e-3;
+        let halves = [(0.0, 0.5), (0.5, 1.0)];
+        for c in [
+            LrSchedule::Constant,
+            LrSchedule::Cosine,
+            LrSchedule::CosinePerStage,
+        ] {
+            // The first step of the phase runs at 1 %, half way up the ramp at half the rate of
+            // the schedule without warm-up, and from the end of the ramp on at that rate.
+            assert!(
+                (c.at(lr, 0.0, &halves, 0.1) - 0.01 * c.at(lr, 0.0, &halves, 0.0)).abs() < 1e-15
+            );
+            let half = c.at(lr, 0.05, &halves, 0.1) / c.at(lr, 0.05, &halves, 0.0);
+            assert!((half - 0.5).abs() < 1e-12, "{c:?}: {half}");
+            for x in [0.1, 0.3, 0.9] {
+                assert_eq!(
+                    c.at(lr, x, &halves, 0.1),
+                    c.at(lr, x, &halves, 0.0),
+                    "{c:?} at {x}"
+                );
+            }
+        }
+        // Only where the rate restarts does the ramp start again.
+        let c = LrSchedule::CosinePerStage;
+        assert!((c.at(lr, 0.5, &halves, 0.1) - 0.01 * lr).abs() < 1e-15);
+        assert!((c.at(lr, 0.55, &halves, 0.1) / c.at(lr, 0.55, &halves, 0.0) - 0.5).abs() < 1e-12);
+        assert_eq!(
+            LrSchedule::Cosine.at(lr, 0.55, &halves, 0.1),
+            LrSchedule::Cosine.at(lr, 0.55, &halves, 0.0)
+        );
     }
 
     #[test]

@@ -28,6 +28,7 @@ pub mod sample;
 pub mod squeezenet;
 pub mod synthetic;
 pub mod train;
+pub mod warm_start;
 
 pub use augment::Augment;
 pub use backend::{BackendConfig, BackendKind, DEFAULT_BACKEND, set_libtorch_threads};

@@ -386,7 +386,9 @@ impl<S: SampleSource> Run<'_, S> {
                     // Stages are fractions of the phase's steps (a 1-epoch phase has both).
                     let done = (epoch as f64 + b as f64 / batches as f64) / epochs as f64;
                     let p = schedule.probabilities(done as f32);
-                    let lr = cfg.lr_schedule.at(cfg.learning_rate, done, &stages);
+                    let lr = cfg
+                        .lr_schedule
+                        .at(cfg.learning_rate, done, &stages, cfg.lr_warmup);
                     let mut samples = self.load(self.train, chunk)?;
                     cfg.augment.apply(&mut samples, &mut aug_rng);
                     let mut buf = stack(&samples);
@@ -534,7 +536,10 @@ pub fn train<S: SampleSource>(
     uavsafe_fs::create_dir_all(out_dir)?;
     uavsafe_fs::write_atomic(&out_dir.join("config.toml"), config.to_toml().as_bytes())?;
     let devices = autodiff_devices(config)?;
-    let model = config.model.init(config.seed, &devices[0])?;
+    let mut model = config.model.init(config.seed, &devices[0])?;
+    if let Some(from) = &config.warm_start {
+        model = model.warm_started_from(&checkpoint::load_model(from, &devices[0])?)?;
+    }
     let run = Run {
         config,
         train,

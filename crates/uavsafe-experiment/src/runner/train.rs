@@ -33,6 +33,9 @@ pub(crate) struct PendingRun {
     pub run_dir: PathBuf,
     /// Position among all runs of the experiment (0-based).
     pub index: usize,
+    /// The final model folder of the run whose weights start this one (the plan's
+    /// `warm_start`): the RGB-only run of the same seed and fold.
+    pub warm_from: Option<PathBuf>,
 }
 
 /// The runs of `fold` still to do, in plan order; a run whose predictions are complete is
@@ -61,12 +64,18 @@ pub(crate) fn pending_runs(
                     return Err(ExperimentError::Stopped);
                 }
             } else {
+                let warm_from = (ctx.plan.warm_start && model.warm_starts()).then(|| {
+                    layout
+                        .run_dir(ModelKind::RgbOnly, seed, &fold.name)
+                        .join("model")
+                });
                 pending.push(PendingRun {
                     model,
                     seed,
                     label,
                     run_dir,
                     index: *index,
+                    warm_from,
                 });
             }
             *index += 1;
@@ -79,10 +88,10 @@ pub(crate) fn pending_runs(
 /// tensors.
 fn train_config(
     ctx: &Context,
-    model: ModelKind,
-    seed: u64,
+    run: &PendingRun,
     train: &FrameDataset,
 ) -> Result<TrainConfig, ExperimentError> {
+    let (model, seed) = (run.model, run.seed);
     let first = train.get(0)?;
     let config = TrainConfig {
         model: ModelConfig {
@@ -102,18 +111,17 @@ fn train_config(
         frame_stride: ctx.plan.frame_stride,
         augment: ctx.plan.augment,
         lr_schedule: ctx.plan.lr_schedule,
+        lr_warmup: ctx.plan.lr_warmup,
+        warm_start: run.warm_from.clone(),
         backend: ctx.backend,
     };
     config.validate()?;
     Ok(config)
 }
 
-/// Trains (or resumes) every pending run of a fold, up to
-/// [`concurrency`](scheduler::concurrency) at a time; returns each run's final model folder, in
-/// `pending` order, and adds the block's time to `stages` (`train`, and per model `train MODEL`:
-/// the wall time of its runs, which overlap when several train at once, and the block's CPU time
-/// shared out in proportion). Events reach `on_event` from this thread; a `Break` stops every run
-/// after its current epoch (checkpointed, resumable).
+/// Trains (or resumes) every pending run of a fold and returns each run's final model folder, in
+/// `pending` order. Runs that warm-start from another run of the fold train after every run that
+/// does not, so that their source model exists when they start.
 pub(crate) fn train_fold(
     ctx: &Context,
     data: &FoldDatasets,
@@ -122,9 +130,41 @@ pub(crate) fn train_fold(
     stages: &mut BTreeMap<String, StageTime>,
     on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
 ) -> Result<Vec<PathBuf>, ExperimentError> {
+    let mut models: Vec<Option<PathBuf>> = vec![None; pending.len()];
+    for warm in [false, true] {
+        let wave: Vec<usize> = (0..pending.len())
+            .filter(|&i| pending[i].warm_from.is_some() == warm)
+            .collect();
+        if wave.is_empty() {
+            continue;
+        }
+        let runs: Vec<&PendingRun> = wave.iter().map(|&i| &pending[i]).collect();
+        for (i, m) in wave
+            .into_iter()
+            .zip(train_wave(ctx, data, &runs, total, stages, on_event)?)
+        {
+            models[i] = Some(m);
+        }
+    }
+    Ok(models.into_iter().flatten().collect())
+}
+
+/// Trains (or resumes) `pending` runs, up to [`concurrency`](scheduler::concurrency) at a time;
+/// returns each run's final model folder, in `pending` order, and adds the block's time to `stages` (`train`, and per model `train MODEL`:
+/// the wall time of its runs, which overlap when several train at once, and the block's CPU time
+/// shared out in proportion). Events reach `on_event` from this thread; a `Break` stops every run
+/// after its current epoch (checkpointed, resumable).
+fn train_wave(
+    ctx: &Context,
+    data: &FoldDatasets,
+    pending: &[&PendingRun],
+    total: usize,
+    stages: &mut BTreeMap<String, StageTime>,
+    on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
+) -> Result<Vec<PathBuf>, ExperimentError> {
     let mut configs = Vec::with_capacity(pending.len());
     for r in pending {
-        configs.push(train_config(ctx, r.model, r.seed, &data.train)?);
+        configs.push(train_config(ctx, r, &data.train)?);
     }
     let clock = timing::Clock::start();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
