@@ -104,20 +104,21 @@ impl TrainBar {
     }
 }
 
-/// `box epoch 3: train loss 0.12345[, val loss 0.23456][, val boxed 0.812][, val peak F1 0.790]`,
+/// `box epoch 3: train loss 0.12345[, val loss 0.23456][, val boxed 0.812][, val peak F1 0.790][, RGB fault 0.5]`,
 /// the line printed for a finished epoch.
 pub fn epoch_line(e: &EpochLoss) -> String {
     let opt = |label: &str, v: Option<f32>, digits: usize| {
         v.map_or(String::new(), |v| format!(", {label} {v:.digits$}"))
     };
     format!(
-        "{} epoch {}: train loss {:.5}{}{}{}",
+        "{} epoch {}: train loss {:.5}{}{}{}{}",
         phase_name(e.phase),
         e.epoch + 1,
         e.train_loss,
         opt("val loss", e.val_loss, 5),
         opt("val boxed", e.val_box_hits, 3),
         opt("val peak F1", e.val_peak_f1, 3),
+        opt("RGB fault", e.val_rgb_fault, 3),
     )
 }
 

@@ -1,6 +1,7 @@
 //! Learning curves of an experiment: every run's `losses.csv` drawn as one panel per model and
-//! fold, one line per seed — the validation metric that picked the kept epochs (top row) and the
-//! training loss of the box phase against its validation loss (bottom row).
+//! fold, one line per seed — the validation metric that picked the kept epochs, and for the fusion
+//! models the same metric with the RGB camera failed (top row), and the training loss of the box
+//! phase against its validation loss (bottom row).
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -26,6 +27,8 @@ pub struct LossRow {
     pub val_box_hits: Option<f64>,
     /// Validation peak F1 (presence phase).
     pub val_peak_f1: Option<f64>,
+    /// The validation metric of the phase with the RGB channels zeroed (fusion models only).
+    pub val_rgb_fault: Option<f64>,
 }
 
 /// Reads a run's `losses.csv` (the columns `uavsafe_nn::train` writes; an older file without the
@@ -66,6 +69,7 @@ pub fn read_losses(path: &Path) -> Result<Vec<LossRow>, ExperimentError> {
             val_loss: opt(&f, col("val_loss")),
             val_box_hits: opt(&f, col("val_box_hits")),
             val_peak_f1: opt(&f, col("val_peak_f1")),
+            val_rgb_fault: opt(&f, col("val_rgb_fault")),
         });
     }
     Ok(rows)
@@ -119,6 +123,16 @@ pub fn write_learning_curves(
                         })
                         .collect(),
                 });
+                if rows.iter().any(|r| r.val_rgb_fault.is_some()) {
+                    metric.push(PanelCurve {
+                        colour: s,
+                        dashed: true,
+                        points: rows
+                            .iter()
+                            .filter_map(|r| r.val_rgb_fault.map(|v| (x(r), v)))
+                            .collect(),
+                    });
+                }
                 let box_rows = || rows.iter().filter(|r| r.phase == "box");
                 losses.push(PanelCurve {
                     colour: s,
@@ -174,11 +188,14 @@ pub fn write_learning_curves(
             dashed: false,
         })
         .collect();
-    legend.push(LegendEntry {
-        label: "dashed: val loss".into(),
-        colour: 7,
-        dashed: true,
-    });
+    // Dashed lines mean one thing per row; two short entries fit the legend strip.
+    for label in ["RGB fault (top)", "val loss (bottom)"] {
+        legend.push(LegendEntry {
+            label: label.into(),
+            colour: 7,
+            dashed: true,
+        });
+    }
     let figure = PanelFigure {
         // Short enough for the figure's width; the y labels say what each panel plots.
         title: "Learning curves (grey line: box phase ends, presence phase starts)".into(),
@@ -202,7 +219,7 @@ mod tests {
         let new = dir.path().join("new.csv");
         fs::write(
             &new,
-            "phase,epoch,train_loss,val_loss,val_box_hits,val_peak_f1,steps\nbox,0,0.5,0.6,0.25,,10\npresence,0,0.1,0.2,0.25,0.75,10\n",
+            "phase,epoch,train_loss,val_loss,val_box_hits,val_peak_f1,steps,val_rgb_fault\nbox,0,0.5,0.6,0.25,,10,0.125\npresence,0,0.1,0.2,0.25,0.75,10,0.5\n",
         )
         .unwrap();
         let rows = read_losses(&new).unwrap();
@@ -210,6 +227,8 @@ mod tests {
         assert_eq!(rows[0].val_box_hits, Some(0.25));
         assert_eq!(rows[0].val_peak_f1, None);
         assert_eq!(rows[1].val_peak_f1, Some(0.75));
+        assert_eq!(rows[0].val_rgb_fault, Some(0.125));
+        assert_eq!(rows[1].val_rgb_fault, Some(0.5));
         let old = dir.path().join("old.csv");
         fs::write(
             &old,
@@ -219,6 +238,7 @@ mod tests {
         let rows = read_losses(&old).unwrap();
         assert_eq!(rows[0].val_loss, None);
         assert_eq!(rows[0].val_box_hits, None);
+        assert_eq!(rows[0].val_rgb_fault, None);
         let bad = dir.path().join("bad.csv");
         fs::write(&bad, "phase,epoch,train_loss\nbox,x,0.5\n").unwrap();
         let e = read_losses(&bad).unwrap_err().to_string();

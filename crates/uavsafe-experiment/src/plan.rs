@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
-use uavsafe_nn::{Augment, Curriculum, LrSchedule, Variant};
+use uavsafe_nn::{Augment, Curriculum, LrSchedule, Selection, Variant};
 
 use crate::error::ExperimentError;
 use crate::sensor_set::SensorSet;
@@ -215,6 +215,9 @@ pub struct ExperimentPlan {
     /// the models, whose runs then train first.
     #[serde(default)]
     pub warm_start: bool,
+    /// The validation score that picks each run's kept epochs (see `uavsafe_nn::Selection`).
+    #[serde(default)]
+    pub selection: Selection,
     /// Models to train.
     pub models: Vec<ModelKind>,
     /// Test-time sensor combinations.
@@ -374,6 +377,9 @@ impl ExperimentPlan {
         }
         if self.warm_start {
             d.push("BlackIn, SAUL and early fusion start from the weights of the RGB-only model of the same seed and fold (the extra input channels at zero), not from random ones, so they train for its epochs and their own; the paper does not say how its models were initialised.".into());
+        }
+        if self.selection == Selection::AllAndRgbFault && self.validation > 0 {
+            d.push("The kept epoch of each phase is the one with the best mean of its validation score with every sensor and with the RGB camera failed (for the models that read RGB and another sensor; the others: with every sensor).".into());
         }
         if self.lr_warmup > 0.0 {
             d.push(format!(
@@ -641,6 +647,7 @@ impl ExperimentPlan {
             lr_schedule: LrSchedule::Cosine,
             lr_warmup: 0.05,
             warm_start: true,
+            selection: Selection::AllSensors,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
             conditions: TestCondition::standard(),
@@ -665,11 +672,17 @@ impl ExperimentPlan {
     ///   validation peak F1 rose further (seeds 0 and 1: 0.40 and 0.51 at 16 + 4, 0.48 and 0.52).
     ///   So the preset trains about as long as the 30-minute budget holds with two seeds, with
     ///   minutes to spare for a slower machine: 24 + 6 on flex's Fire and pool operations.
-    /// - The learning rate restarts its half cosine at every curriculum stage
-    ///   ([`LrSchedule::CosinePerStage`]): SAUL's second stage, the first to show the network RGB
-    ///   on nine frames in ten, then starts on full steps. At 18 + 4 epochs (seed 0) it gave a
-    ///   validation peak F1 of 0.39 against 0.35 for one cosine over the phase: a small
-    ///   difference on 180 frames, in its favour.
+    /// - One half cosine over each phase ([`LrSchedule::Cosine`]). Restarting it at SAUL's second
+    ///   stage ([`LrSchedule::CosinePerStage`]) helped models trained from random weights (seed 0,
+    ///   18 + 4 epochs: validation peak F1 0.39 against 0.35), but a warm-started SAUL lost at the
+    ///   restart what its first stage had learnt: its validation boxed share fell from 0.60 and
+    ///   0.56 to 0.31 and 0.23 in the epoch after it, and with the RGB camera failed it never came
+    ///   back (0.45 and 0.48 at the end of the first stage, 0.34 and 0.38 at the end). With one
+    ///   cosine its validation peak F1 was 0.76 and 0.75 with all sensors (restarting: 0.72 and
+    ///   0.72) and 0.46 and 0.57 with the camera failed (0.57 and 0.40).
+    /// - Each phase keeps the epoch with the best mean of its validation score with all sensors
+    ///   and with the RGB camera failed ([`Selection::AllAndRgbFault`]): a fail-safe detector is
+    ///   judged on both.
     /// - Batch 16 instead of the paper's 32: on a CPU a sample costs the same at batch 16 and 32,
     ///   so the smaller batch gives twice the Adam steps for the same time (batch 8 was no better
     ///   on validation).
@@ -696,9 +709,10 @@ impl ExperimentPlan {
             validation: 3,
             frame_stride: 4,
             augment: Self::cpu_augment(),
-            lr_schedule: LrSchedule::CosinePerStage,
+            lr_schedule: LrSchedule::Cosine,
             lr_warmup: 0.05,
             warm_start: true,
+            selection: Selection::AllAndRgbFault,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
             conditions: TestCondition::standard(),
@@ -729,9 +743,10 @@ impl ExperimentPlan {
             validation: 3,
             frame_stride: 3,
             augment: Self::cpu_augment(),
-            lr_schedule: LrSchedule::CosinePerStage,
+            lr_schedule: LrSchedule::Cosine,
             lr_warmup: 0.05,
             warm_start: true,
+            selection: Selection::AllAndRgbFault,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
             conditions: TestCondition::standard(),
@@ -762,6 +777,7 @@ impl ExperimentPlan {
             lr_schedule: LrSchedule::Constant,
             lr_warmup: 0.0,
             warm_start: false,
+            selection: Selection::AllSensors,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
             conditions: TestCondition::standard(),

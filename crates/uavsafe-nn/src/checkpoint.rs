@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! OUT/config.toml                      the run's config, for people
-//! OUT/losses.csv                       phase,epoch,train_loss,val_loss,val_box_hits,val_peak_f1,steps (one row per epoch)
+//! OUT/losses.csv                       phase,epoch,train_loss,val_loss,val_box_hits,val_peak_f1,steps,val_rgb_fault (one row per epoch)
 //! OUT/checkpoints/latest               name of the newest complete checkpoint
 //! OUT/checkpoints/box-0003/            after 3 epochs of phase 1 (or presence-NNNN for phase 2)
 //!     model.bpk                        weights (burnpack, with parameter ids)
@@ -52,6 +52,12 @@ pub struct EpochLoss {
     /// head is untrained), the presence phase's selection metric.
     #[serde(default)]
     pub val_peak_f1: Option<f32>,
+    /// The phase's selection metric (boxed share, then peak F1) on the same validation frames
+    /// with the RGB channels zeroed, the test's `rgb_fault`: for the variants that read RGB and
+    /// another sensor (cross and early fusion), so that a curve shows what the camera's failure
+    /// would cost at every epoch.
+    #[serde(default)]
+    pub val_rgb_fault: Option<f32>,
     /// Optimizer steps taken.
     pub steps: usize,
 }

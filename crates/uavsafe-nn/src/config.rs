@@ -33,6 +33,20 @@ impl Phase {
     }
 }
 
+/// Which validation score picks the epoch a phase keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Selection {
+    /// The phase's metric (boxed share, then peak F1) with every sensor working.
+    #[default]
+    AllSensors,
+    /// The mean of that and the same metric with the RGB camera failed, for the networks that
+    /// read RGB and another sensor (the others: with every sensor working). A fail-safe
+    /// detector is judged on both: an epoch that gains a little with the camera and loses much
+    /// without it is not the better one.
+    AllAndRgbFault,
+}
+
 /// The learning rate over a phase.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -151,6 +165,9 @@ pub struct TrainConfig {
     /// instead of random ones (see `warm_start`): none by default, as in the paper.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub warm_start: Option<std::path::PathBuf>,
+    /// The validation score that picks each phase's kept epoch (with a validation source).
+    #[serde(default)]
+    pub selection: Selection,
     /// Backend.
     #[serde(default)]
     pub backend: BackendConfig,
@@ -192,6 +209,7 @@ impl TrainConfig {
             lr_schedule: LrSchedule::Constant,
             lr_warmup: 0.0,
             warm_start: None,
+            selection: Selection::AllSensors,
             backend: BackendConfig::default(),
         }
     }

@@ -34,7 +34,7 @@ pub use augment::Augment;
 pub use backend::{BackendConfig, BackendKind, DEFAULT_BACKEND, set_libtorch_threads};
 pub use bench::{BenchResult, bench_train};
 pub use checkpoint::{EpochLoss, TrainState, load_model, load_model_with_state};
-pub use config::{LrSchedule, Phase, TrainConfig};
+pub use config::{LrSchedule, Phase, Selection, TrainConfig};
 pub use dropout::{Curriculum, DropoutSchedule, Stage};
 pub use error::{NnError, Result};
 pub use model::{Model, ModelConfig, ModelOutput, Variant};

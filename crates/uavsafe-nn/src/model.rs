@@ -42,6 +42,12 @@ impl Variant {
         }
     }
 
+    /// Whether the network reads the RGB channels and another sensor's (cross and early fusion):
+    /// the variants whose answer an RGB fault changes without silencing it.
+    pub fn fuses_rgb(self) -> bool {
+        matches!(self, Variant::CrossFusion | Variant::EarlyFusion)
+    }
+
     /// Whether the cross-fusion highway is present.
     pub fn has_highway(self) -> bool {
         self == Variant::CrossFusion

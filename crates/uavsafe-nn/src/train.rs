@@ -32,7 +32,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::berhu::{berhu, presence_cross_entropy, present_rows};
 use crate::checkpoint::{self, EpochLoss, FORMAT_VERSION, TrainState};
-use crate::config::{Phase, TrainConfig};
+use crate::config::{Phase, Selection, TrainConfig};
 use crate::data_parallel;
 use crate::dropout;
 use crate::error::{NnError, Result};
@@ -174,20 +174,26 @@ fn best_dir(out: &Path, phase: Phase) -> PathBuf {
     })
 }
 
-/// The selection metric of an epoch: box hits in phase 1, peak F1 in phase 2.
-fn selection_metric(e: &EpochLoss) -> Option<f32> {
-    match e.phase {
+/// The selection metric of an epoch: box hits in phase 1, peak F1 in phase 2, with all sensors,
+/// or under [`Selection::AllAndRgbFault`] the mean of that and the same metric with the RGB
+/// camera failed (where it was measured).
+fn selection_metric(e: &EpochLoss, selection: Selection) -> Option<f32> {
+    let all = match e.phase {
         Phase::Box => e.val_box_hits,
         Phase::Presence => e.val_peak_f1,
     }
-    .filter(|v| v.is_finite())
+    .filter(|v| v.is_finite())?;
+    match (selection, e.val_rgb_fault.filter(|v| v.is_finite())) {
+        (Selection::AllAndRgbFault, Some(fault)) => Some(0.5 * (all + fault)),
+        _ => Some(all),
+    }
 }
 
 /// The best epoch of `phase` in `history` (earliest among equals).
-fn best_epoch(history: &[EpochLoss], phase: Phase) -> Option<(usize, f32)> {
+fn best_epoch(history: &[EpochLoss], phase: Phase, selection: Selection) -> Option<(usize, f32)> {
     let mut best: Option<(usize, f32)> = None;
     for e in history.iter().filter(|e| e.phase == phase) {
-        if let Some(v) = selection_metric(e)
+        if let Some(v) = selection_metric(e, selection)
             && best.is_none_or(|(_, b)| v > b)
         {
             best = Some((e.epoch, v));
@@ -201,6 +207,66 @@ struct Validation {
     loss: Option<f32>,
     box_hits: Option<f32>,
     peak_f1: Option<f32>,
+    rgb_fault: Option<f32>,
+}
+
+/// A forward pass's boxes and presence scores, one prediction per sample.
+fn predictions_of(
+    out: crate::model::ModelOutput,
+    k: usize,
+) -> Result<Vec<uavsafe_eval::Prediction>> {
+    let tensor_err = |e| NnError::Tensor(format!("{e:?}"));
+    let boxes: Vec<f32> = out
+        .boxes
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec()
+        .map_err(tensor_err)?;
+    let p: Vec<f32> = burn::tensor::activation::softmax(out.presence_logits, 1)
+        .narrow(1, 1, 1)
+        .reshape([k])
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec()
+        .map_err(tensor_err)?;
+    Ok(boxes
+        .chunks(4)
+        .zip(p)
+        .map(|(b, score)| uavsafe_eval::Prediction {
+            score,
+            bbox: [b[0], b[1], b[2], b[3]],
+        })
+        .collect())
+}
+
+/// The share of person frames boxed at IoU ≥ 0.5 and, in the presence phase (before it the
+/// presence head is untrained), the peak F1.
+fn scores(
+    predictions: &[uavsafe_eval::Prediction],
+    truths: &[uavsafe_eval::Truth],
+    phase: Phase,
+) -> Result<(Option<f32>, Option<f32>)> {
+    let positives = truths.iter().filter(|t| t.present).count();
+    let hits = predictions
+        .iter()
+        .zip(truths)
+        .filter(|(p, t)| {
+            t.present && uavsafe_eval::iou(p.bbox, t.bbox) >= uavsafe_eval::IOU_THRESHOLD
+        })
+        .count();
+    let peak_f1 = match phase {
+        Phase::Box => None,
+        Phase::Presence => Some(
+            uavsafe_eval::PrCurve::compute("validation", predictions, truths)
+                .map_err(|e| NnError::Config(format!("validation metrics: {e}")))?
+                .peak_f1()
+                .f1 as f32,
+        ),
+    };
+    Ok((
+        (positives > 0).then(|| hits as f32 / positives as f32),
+        peak_f1,
+    ))
 }
 
 impl<S: SampleSource> Run<'_, S> {
@@ -235,6 +301,7 @@ impl<S: SampleSource> Run<'_, S> {
             loss: None,
             box_hits: None,
             peak_f1: None,
+            rgb_fault: None,
         };
         let Some(val) = self.val else {
             return Ok(none);
@@ -245,8 +312,10 @@ impl<S: SampleSource> Run<'_, S> {
         let plain = self.devices[0].clone().without_autodiff();
         let m = model.valid();
         let (h, w) = (self.config.model.height, self.config.model.width);
+        let fusion = self.config.model.variant.fuses_rgb();
         let (mut sum, mut n) = (0.0, 0usize);
         let mut predictions = Vec::with_capacity(val.len());
+        let mut fault_predictions = Vec::new();
         let mut truths = Vec::with_capacity(val.len());
         // Every `frame_stride`-th frame, the same ones each epoch so that epochs compare: at
         // 30 FPS neighbouring frames are near-duplicates and add cost, not information.
@@ -255,7 +324,18 @@ impl<S: SampleSource> Run<'_, S> {
             .collect();
         for chunk in all.chunks(self.config.batch_size) {
             let samples = self.load(val, chunk)?;
-            let x = input_tensor(stack(&samples), samples.len(), h, w, &plain);
+            let buf = stack(&samples);
+            if fusion {
+                // The same frames with the RGB camera failed, as the test's `rgb_fault` fails it.
+                let mut failed = buf.clone();
+                let rgb = &dropout::MODALITY_CHANNELS[0];
+                for sample in failed.chunks_mut(INPUT_CHANNELS * h * w) {
+                    sample[rgb.start * h * w..rgb.end * h * w].fill(0.0);
+                }
+                let out = m.forward(input_tensor(failed, samples.len(), h, w, &plain));
+                fault_predictions.extend(predictions_of(out, samples.len())?);
+            }
+            let x = input_tensor(buf, samples.len(), h, w, &plain);
             let out = m.forward(x);
             let present: Vec<bool> = samples.iter().map(|s| s.present).collect();
             let loss = match phase {
@@ -273,59 +353,33 @@ impl<S: SampleSource> Run<'_, S> {
                 sum += scalar(l)? * k as f64;
                 n += k;
             }
-            let tensor_err = |e| NnError::Tensor(format!("{e:?}"));
-            let boxes: Vec<f32> = out
-                .boxes
-                .into_data()
-                .convert::<f32>()
-                .try_to_vec()
-                .map_err(tensor_err)?;
-            let k = samples.len();
-            let p: Vec<f32> = burn::tensor::activation::softmax(out.presence_logits, 1)
-                .narrow(1, 1, 1)
-                .reshape([k])
-                .into_data()
-                .convert::<f32>()
-                .try_to_vec()
-                .map_err(tensor_err)?;
-            for ((b, score), s) in boxes.chunks(4).zip(p).zip(&samples) {
-                predictions.push(uavsafe_eval::Prediction {
-                    score,
-                    bbox: [b[0], b[1], b[2], b[3]],
-                });
-                truths.push(uavsafe_eval::Truth {
-                    present: s.present,
-                    bbox: s.bbox,
-                });
-            }
+            predictions.extend(predictions_of(out, samples.len())?);
+            truths.extend(samples.iter().map(|s| uavsafe_eval::Truth {
+                present: s.present,
+                bbox: s.bbox,
+            }));
         }
-        let positives = truths.iter().filter(|t| t.present).count();
-        let hits = predictions
-            .iter()
-            .zip(&truths)
-            .filter(|(p, t)| {
-                t.present && uavsafe_eval::iou(p.bbox, t.bbox) >= uavsafe_eval::IOU_THRESHOLD
-            })
-            .count();
-        let peak_f1 = match phase {
-            Phase::Box => None,
-            Phase::Presence => Some(
-                uavsafe_eval::PrCurve::compute("validation", &predictions, &truths)
-                    .map_err(|e| NnError::Config(format!("validation metrics: {e}")))?
-                    .peak_f1()
-                    .f1 as f32,
-            ),
+        let (box_hits, peak_f1) = scores(&predictions, &truths, phase)?;
+        let rgb_fault = if fusion {
+            let (hits, f1) = scores(&fault_predictions, &truths, phase)?;
+            match phase {
+                Phase::Box => hits,
+                Phase::Presence => f1,
+            }
+        } else {
+            None
         };
         Ok(Validation {
             loss: (n > 0).then(|| (sum / n as f64) as f32),
-            box_hits: (positives > 0).then(|| hits as f32 / positives as f32),
+            box_hits,
             peak_f1,
+            rgb_fault,
         })
     }
 
     /// The weights kept for `phase`: its best validation epoch, when selection ran, else `model`.
     fn selected(&self, model: Model, phase: Phase) -> Result<Model> {
-        if best_epoch(&self.history, phase).is_none() {
+        if best_epoch(&self.history, phase, self.config.selection).is_none() {
             return Ok(model);
         }
         let dir = best_dir(self.out, phase);
@@ -336,8 +390,9 @@ impl<S: SampleSource> Run<'_, S> {
     /// never holds half a row.
     fn write_losses_csv(&self) -> Result<()> {
         let p = self.out.join("losses.csv");
-        let mut text =
-            String::from("phase,epoch,train_loss,val_loss,val_box_hits,val_peak_f1,steps\n");
+        let mut text = String::from(
+            "phase,epoch,train_loss,val_loss,val_box_hits,val_peak_f1,steps,val_rgb_fault\n",
+        );
         for e in &self.history {
             text.push_str(&csv_row(e));
         }
@@ -430,10 +485,12 @@ impl<S: SampleSource> Run<'_, S> {
                     val_loss: v.loss,
                     val_box_hits: v.box_hits,
                     val_peak_f1: v.peak_f1,
+                    val_rgb_fault: v.rgb_fault,
                     steps,
                 };
-                let improved = selection_metric(&e)
-                    .is_some_and(|m| best_epoch(&self.history, phase).is_none_or(|(_, b)| m > b));
+                let improved = selection_metric(&e, cfg.selection).is_some_and(|m| {
+                    best_epoch(&self.history, phase, cfg.selection).is_none_or(|(_, b)| m > b)
+                });
                 self.history.push(e.clone());
                 if improved {
                     let state = self.state(phase, epoch + 1);
@@ -481,8 +538,8 @@ impl<S: SampleSource> Run<'_, S> {
             revision: self.revision.clone(),
             history: self.history.clone(),
             selected: [
-                best_epoch(&self.history, Phase::Box).map(|b| b.0),
-                best_epoch(&self.history, Phase::Presence).map(|b| b.0),
+                best_epoch(&self.history, Phase::Box, self.config.selection).map(|b| b.0),
+                best_epoch(&self.history, Phase::Presence, self.config.selection).map(|b| b.0),
             ],
         }
     }
@@ -495,13 +552,14 @@ fn csv_row(e: &EpochLoss) -> String {
     };
     let opt = |v: Option<f32>| v.map_or(String::new(), |v| format!("{v}"));
     format!(
-        "{phase},{},{},{},{},{},{}\n",
+        "{phase},{},{},{},{},{},{},{}\n",
         e.epoch,
         e.train_loss,
         opt(e.val_loss),
         opt(e.val_box_hits),
         opt(e.val_peak_f1),
-        e.steps
+        e.steps,
+        opt(e.val_rgb_fault)
     )
 }
 

@@ -8,8 +8,8 @@ mod common;
 use common::{assert_each_tensor_close, quiet, tiny};
 use uavsafe_nn::burn::tensor::Device;
 use uavsafe_nn::{
-    Phase, Progress, SyntheticSource, VecSource, load_model, load_model_with_state, predict,
-    resume, train,
+    Phase, Progress, Selection, SyntheticSource, Variant, VecSource, load_model,
+    load_model_with_state, predict, resume, train,
 };
 
 fn weights(dir: &Path) -> Vec<(String, Vec<f32>)> {
@@ -278,5 +278,61 @@ fn validation_keeps_the_best_epoch_of_each_phase() {
         }
     }
     let csv = std::fs::read_to_string(dir.path().join("losses.csv")).unwrap();
-    assert!(csv.starts_with("phase,epoch,train_loss,val_loss,val_box_hits,val_peak_f1,steps\n"));
+    assert!(csv.starts_with(
+        "phase,epoch,train_loss,val_loss,val_box_hits,val_peak_f1,steps,val_rgb_fault\n"
+    ));
+}
+
+#[test]
+fn an_rgb_fault_validation_score_is_kept_for_fusion_and_can_pick_the_epoch() {
+    let data = SyntheticSource::new(16, 32, 40, 4);
+    let val = SyntheticSource::new(8, 32, 40, 9);
+    let mut cfg = tiny(5);
+    cfg.epochs_box = 4;
+    cfg.epochs_presence = 2;
+    cfg.selection = Selection::AllAndRgbFault;
+    let dir = tempfile::tempdir().unwrap();
+    let report = train(&cfg, &data, Some(&val), dir.path(), "r", &mut quiet).unwrap();
+    let h = &report.history;
+    assert!(h.iter().all(|e| e.val_rgb_fault.is_some()));
+    // The kept epoch is the first with the best mean of the two scores.
+    let best = |phase: Phase| {
+        let score = |e: &uavsafe_nn::EpochLoss| {
+            let all = match phase {
+                Phase::Box => e.val_box_hits.unwrap(),
+                Phase::Presence => e.val_peak_f1.unwrap(),
+            };
+            0.5 * (all + e.val_rgb_fault.unwrap())
+        };
+        let es: Vec<_> = h.iter().filter(|e| e.phase == phase).collect();
+        let top = es.iter().map(|e| score(e)).fold(f32::MIN, f32::max);
+        es.iter().find(|e| score(e) == top).unwrap().epoch
+    };
+    let (_, state) = load_model_with_state(&report.model_dir.unwrap(), &Device::flex()).unwrap();
+    assert_eq!(
+        state.selected,
+        [Some(best(Phase::Box)), Some(best(Phase::Presence))]
+    );
+
+    // A network that reads no other sensor than RGB has no such score.
+    let mut rgb = tiny(5);
+    rgb.model.variant = Variant::RgbOnly;
+    rgb.epochs_box = 1;
+    let dir = tempfile::tempdir().unwrap();
+    let report = train(&rgb, &data, Some(&val), dir.path(), "r", &mut quiet).unwrap();
+    assert!(report.history.iter().all(|e| e.val_rgb_fault.is_none()));
+
+    // A fusion run warm-started from it trains; one whose source is missing is refused, naming
+    // the folder.
+    let mut fused = tiny(5);
+    fused.epochs_box = 1;
+    fused.warm_start = Some(dir.path().join("model"));
+    let out = tempfile::tempdir().unwrap();
+    train(&fused, &data, Some(&val), out.path(), "r", &mut quiet).unwrap();
+    fused.warm_start = Some(dir.path().join("nowhere"));
+    let out = tempfile::tempdir().unwrap();
+    let err = train(&fused, &data, Some(&val), out.path(), "r", &mut quiet)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("nowhere"), "{err}");
 }

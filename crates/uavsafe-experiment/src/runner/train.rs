@@ -113,6 +113,7 @@ fn train_config(
         lr_schedule: ctx.plan.lr_schedule,
         lr_warmup: ctx.plan.lr_warmup,
         warm_start: run.warm_from.clone(),
+        selection: ctx.plan.selection,
         backend: ctx.backend,
     };
     config.validate()?;
