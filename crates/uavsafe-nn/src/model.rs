@@ -239,10 +239,15 @@ impl Model {
     /// Boxes `[N, 4]` and presence probability `[N]` (softmax of the presence logits, class 1).
     pub fn infer(&self, input: Tensor<4>) -> (Tensor<2>, Tensor<1>) {
         let out = self.forward(input);
-        let n = out.presence_logits.dims()[0];
-        let p = softmax(out.presence_logits, 1).narrow(1, 1, 1).reshape([n]);
-        (out.boxes, p)
+        (out.boxes, presence_probability(out.presence_logits))
     }
+}
+
+/// P(person) per sample, [N], from the presence head's logits [N, 2] (class 1 = present): the
+/// score every caller (inference, validation, export) reads.
+pub fn presence_probability(logits: Tensor<2>) -> Tensor<1> {
+    let n = logits.dims()[0];
+    softmax(logits, 1).narrow(1, 1, 1).reshape([n])
 }
 
 #[cfg(test)]

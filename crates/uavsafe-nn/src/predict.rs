@@ -1,7 +1,7 @@
 //! Inference for evaluation: boxes and presence probabilities for a batch of samples.
 
 use burn::module::Module;
-use burn::tensor::Device;
+use burn::tensor::{Device, Tensor};
 
 use crate::error::{NnError, Result};
 use crate::model::{INPUT_CHANNELS, Model};
@@ -48,6 +48,11 @@ pub fn predict_batch(model: &Model, batch: Vec<f32>, n: usize) -> Result<Vec<Pre
     let device = m.devices().into_iter().next().unwrap_or_else(Device::flex);
     let x = input_tensor(batch, n, cfg.height, cfg.width, &device);
     let (boxes, presence) = m.infer(x);
+    predictions(boxes, presence)
+}
+
+/// One [`Prediction`] per row of `boxes` [N, 4] and `presence` [N] (probabilities).
+pub(crate) fn predictions(boxes: Tensor<2>, presence: Tensor<1>) -> Result<Vec<Prediction>> {
     let tensor_err = |e| NnError::Tensor(format!("{e:?}"));
     let boxes: Vec<f32> = boxes
         .into_data()

@@ -211,32 +211,11 @@ struct Validation {
 }
 
 /// A forward pass's boxes and presence scores, one prediction per sample.
-fn predictions_of(
-    out: crate::model::ModelOutput,
-    k: usize,
-) -> Result<Vec<uavsafe_eval::Prediction>> {
-    let tensor_err = |e| NnError::Tensor(format!("{e:?}"));
-    let boxes: Vec<f32> = out
-        .boxes
-        .into_data()
-        .convert::<f32>()
-        .try_to_vec()
-        .map_err(tensor_err)?;
-    let p: Vec<f32> = burn::tensor::activation::softmax(out.presence_logits, 1)
-        .narrow(1, 1, 1)
-        .reshape([k])
-        .into_data()
-        .convert::<f32>()
-        .try_to_vec()
-        .map_err(tensor_err)?;
-    Ok(boxes
-        .chunks(4)
-        .zip(p)
-        .map(|(b, score)| uavsafe_eval::Prediction {
-            score,
-            bbox: [b[0], b[1], b[2], b[3]],
-        })
-        .collect())
+fn predictions_of(out: crate::model::ModelOutput) -> Result<Vec<uavsafe_eval::Prediction>> {
+    crate::predict::predictions(
+        out.boxes,
+        crate::model::presence_probability(out.presence_logits),
+    )
 }
 
 /// The share of person frames boxed at IoU ≥ 0.5 and, in the presence phase (before it the
@@ -333,7 +312,7 @@ impl<S: SampleSource> Run<'_, S> {
                     sample[rgb.start * h * w..rgb.end * h * w].fill(0.0);
                 }
                 let out = m.forward(input_tensor(failed, samples.len(), h, w, &plain));
-                fault_predictions.extend(predictions_of(out, samples.len())?);
+                fault_predictions.extend(predictions_of(out)?);
             }
             let x = input_tensor(buf, samples.len(), h, w, &plain);
             let out = m.forward(x);
@@ -353,7 +332,7 @@ impl<S: SampleSource> Run<'_, S> {
                 sum += scalar(l)? * k as f64;
                 n += k;
             }
-            predictions.extend(predictions_of(out, samples.len())?);
+            predictions.extend(predictions_of(out)?);
             truths.extend(samples.iter().map(|s| uavsafe_eval::Truth {
                 present: s.present,
                 bbox: s.bbox,
