@@ -56,13 +56,10 @@ impl ModelKind {
         }
     }
 
-    /// Whether the plan's `warm_start` starts this model from the RGB-only one: the models that
-    /// read the RGB channels and more.
+    /// Whether the plan's `warm_start` starts this model from the RGB-only one: the models whose
+    /// network reads the RGB channels and more ([`Variant::fuses_rgb`]).
     pub fn warm_starts(self) -> bool {
-        matches!(
-            self,
-            ModelKind::Blackin | ModelKind::Saul | ModelKind::EarlyFusion
-        )
+        self.variant().fuses_rgb()
     }
 
     /// Training curriculum. A single-modality network gets none: dropping its only input would
@@ -334,12 +331,7 @@ impl ExperimentPlan {
                     .into(),
             ));
         }
-        if !(0.0..1.0).contains(&self.lr_warmup) {
-            return Err(ExperimentError::Plan(format!(
-                "lr_warmup {} must be a fraction of a phase in [0, 1)",
-                self.lr_warmup
-            )));
-        }
+        uavsafe_nn::TrainConfig::check_lr_warmup(self.lr_warmup)?;
         let mut keys: Vec<&str> = self.sensor_sets.iter().map(|s| s.key()).collect();
         for c in &self.conditions {
             c.parse()?;

@@ -243,6 +243,18 @@ impl TrainConfig {
         toml::to_string_pretty(self).expect("a TrainConfig always serializes")
     }
 
+    /// Checks an `lr_warmup` value: a fraction of the phase in [0, 1) (1 would leave no step at
+    /// the full rate). Also what an experiment plan's `lr_warmup` is checked by.
+    pub fn check_lr_warmup(warmup: f64) -> Result<()> {
+        if (0.0..1.0).contains(&warmup) {
+            Ok(())
+        } else {
+            Err(NnError::Config(format!(
+                "lr_warmup {warmup} must be a fraction of the phase in [0, 1)"
+            )))
+        }
+    }
+
     /// Checks ranges.
     pub fn validate(&self) -> Result<()> {
         self.model.validate()?;
@@ -265,12 +277,7 @@ impl TrainConfig {
                 self.adam_epsilon
             )));
         }
-        if !(0.0..1.0).contains(&self.lr_warmup) {
-            return Err(NnError::Config(format!(
-                "lr_warmup {} must be a fraction of the phase in [0, 1)",
-                self.lr_warmup
-            )));
-        }
+        Self::check_lr_warmup(self.lr_warmup)?;
         self.backend.validate()?;
         self.curriculum.validate()
     }

@@ -570,13 +570,14 @@ pub fn train<S: SampleSource>(
                 .into(),
         });
     }
-    uavsafe_fs::create_dir_all(out_dir)?;
-    uavsafe_fs::write_atomic(&out_dir.join("config.toml"), config.to_toml().as_bytes())?;
     let devices = autodiff_devices(config)?;
     let mut model = config.model.init(config.seed, &devices[0])?;
+    // The source is read before anything is written, so a wrong path leaves no run folder.
     if let Some(from) = &config.warm_start {
         model = model.warm_started_from(&checkpoint::load_model(from, &devices[0])?)?;
     }
+    uavsafe_fs::create_dir_all(out_dir)?;
+    uavsafe_fs::write_atomic(&out_dir.join("config.toml"), config.to_toml().as_bytes())?;
     let run = Run {
         config,
         train,
@@ -632,4 +633,53 @@ pub fn resume<S: SampleSource>(
     };
     run.write_losses_csv()?;
     run.run(model, phase, start, optim, progress)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn epoch(phase: Phase, epoch: usize, all: f32, rgb_fault: Option<f32>) -> EpochLoss {
+        let (box_hits, peak_f1) = match phase {
+            Phase::Box => (Some(all), None),
+            Phase::Presence => (Some(0.5), Some(all)),
+        };
+        EpochLoss {
+            phase,
+            epoch,
+            train_loss: 0.1,
+            val_loss: Some(0.2),
+            val_box_hits: box_hits,
+            val_peak_f1: peak_f1,
+            val_rgb_fault: rgb_fault,
+            steps: 10,
+        }
+    }
+
+    #[test]
+    fn the_two_selections_keep_different_epochs_where_the_rgb_fault_score_disagrees() {
+        // Epoch 1 is best with every sensor (0.8) but collapses without the camera (0.2);
+        // epoch 2 is a little worse with it (0.7) and holds without it (0.6): means 0.5 and 0.65.
+        let history = [
+            epoch(Phase::Box, 0, 0.5, Some(0.4)),
+            epoch(Phase::Box, 1, 0.8, Some(0.2)),
+            epoch(Phase::Box, 2, 0.7, Some(0.6)),
+            epoch(Phase::Presence, 0, 0.9, Some(0.1)),
+            epoch(Phase::Presence, 1, 0.6, Some(0.5)),
+        ];
+        let pick = |phase, s| best_epoch(&history, phase, s).map(|b| b.0);
+        assert_eq!(pick(Phase::Box, Selection::AllSensors), Some(1));
+        assert_eq!(pick(Phase::Box, Selection::AllAndRgbFault), Some(2));
+        assert_eq!(pick(Phase::Presence, Selection::AllSensors), Some(0));
+        assert_eq!(pick(Phase::Presence, Selection::AllAndRgbFault), Some(1));
+        // A network with no RGB-fault score (single-sensor) is judged on every sensor alone.
+        let single = [
+            epoch(Phase::Box, 0, 0.3, None),
+            epoch(Phase::Box, 1, 0.6, None),
+        ];
+        assert_eq!(
+            best_epoch(&single, Phase::Box, Selection::AllAndRgbFault),
+            Some((1, 0.6))
+        );
+    }
 }

@@ -57,7 +57,6 @@ impl ModuleVisitor for Collect {
 struct Transplant {
     path: Vec<String>,
     source: HashMap<String, SourceParam>,
-    copied: usize,
     error: Option<String>,
 }
 
@@ -77,14 +76,11 @@ impl ModuleMapper for Transplant {
         };
         let target: Vec<usize> = param.val().dims().to_vec();
         match widen(&src.shape, &src.values, &target) {
-            Ok(values) => {
-                self.copied += 1;
-                param.map(|t| {
-                    let device = t.device();
-                    Tensor::from_data(TensorData::new(values, target.clone()), &device)
-                        .set_require_grad(t.is_require_grad())
-                })
-            }
+            Ok(values) => param.map(|t| {
+                let device = t.device();
+                Tensor::from_data(TensorData::new(values, target.clone()), &device)
+                    .set_require_grad(t.is_require_grad())
+            }),
             Err(why) => {
                 self.error.get_or_insert_with(|| format!("{name}: {why}"));
                 param
@@ -155,7 +151,6 @@ impl Model {
         let mut t = Transplant {
             path: Vec::new(),
             source: collect.out,
-            copied: 0,
             error: None,
         };
         let model = self.map(&mut t);

@@ -335,4 +335,8 @@ fn an_rgb_fault_validation_score_is_kept_for_fusion_and_can_pick_the_epoch() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("nowhere"), "{err}");
+    assert!(
+        !out.path().join("config.toml").exists(),
+        "a refused warm start wrote into the run folder"
+    );
 }
