@@ -460,7 +460,12 @@ fn tiny_experiment_runs_end_to_end_resumes_and_survives_sigkill() {
             assert_eq!(cell["n"], 1);
         }
         // Faults that are not zeros: the test acquisition simulated again under each condition.
-        for key in ["rgb_frozen", "low_light", "lens_dirt"] {
+        for key in [
+            "rgb_frozen",
+            "low_light",
+            "lens_dirt",
+            "rgb_frozen_monitored",
+        ] {
             let cell = &results["peak_f1"][model][key];
             let mean = cell["mean"]
                 .as_f64()
@@ -504,10 +509,13 @@ fn tiny_experiment_runs_end_to_end_resumes_and_survives_sigkill() {
     let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
     assert!(report.contains("SAUL") && report.contains("BlackIn"));
     assert!(
-        report.contains("| RGB frozen | Low light | Lens dirt |"),
+        report.contains("| RGB frozen | RGB frozen, monitored | Low light | Lens dirt |"),
         "{report}"
     );
     assert!(report.contains("`low_light` = simulator condition `low-light:0.1`"));
+    // The monitored frozen frame reads the plain one's recordings, simulated once.
+    assert!(!out_dir.join("conditions/rgb_frozen_monitored").exists());
+    assert!(report.contains("through the live sensor-health monitor"));
     assert!(report.contains("## Deviations from the paper's protocol"));
 
     let second = run();

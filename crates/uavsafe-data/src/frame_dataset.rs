@@ -266,6 +266,17 @@ impl FrameDataset {
             .collect()
     }
 
+    /// (recording name, frame ordinal) of every sample, in sample order, without reading a frame.
+    pub fn frame_ids(&self) -> impl Iterator<Item = (&str, u32)> + '_ {
+        self.items.iter().map(|&(k, j)| {
+            let e = &self.entries[k as usize];
+            (
+                e.rec.meta().name.as_str(),
+                e.index.frames[j as usize].ordinal,
+            )
+        })
+    }
+
     /// Sample `i` (from the cache when it holds it).
     pub fn get(&self, i: usize) -> Result<Sample, DataError> {
         let &(k, j) = self.items.get(i).ok_or_else(|| {

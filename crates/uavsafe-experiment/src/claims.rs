@@ -381,6 +381,7 @@ mod tests {
                         n
                     ],
                     predictions: preds(n / 2, n),
+                    zeroed: None,
                 },
             )]),
         }
@@ -394,6 +395,7 @@ mod tests {
             conditions: vec![TestCondition {
                 key: "low_light".into(),
                 condition: "low-light:0.1".into(),
+                health_monitor: false,
             }],
             ..ExperimentPlan::tiny()
         }

@@ -43,6 +43,9 @@ pub enum ExperimentError {
     /// keep their own variants above).
     #[error(transparent)]
     Pipeline(uavsafe_pipeline::PipelineError),
+    /// Replaying a test recording through the live sensor-health monitor failed.
+    #[error(transparent)]
+    Live(#[from] uavsafe_live::LiveError),
     /// The user stopped the run (it resumes where it stopped).
     #[error("stopped; run the same command again to resume")]
     Stopped,

@@ -20,8 +20,9 @@ pub fn model_name(model: ModelKind) -> &'static str {
 
 /// The test conditions of the presets (key, display name), in report order after the sensor
 /// sets.
-pub const CONDITIONS: [(&str, &str); 3] = [
+pub const CONDITIONS: [(&str, &str); 4] = [
     ("rgb_frozen", "RGB frozen"),
+    ("rgb_frozen_monitored", "RGB frozen, monitored"),
     ("low_light", "Low light"),
     ("lens_dirt", "Lens dirt"),
 ];

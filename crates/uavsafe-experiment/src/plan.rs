@@ -96,7 +96,8 @@ pub struct SimPlan {
 
 /// A test-time fault that is not a zeroed modality: the test acquisitions are simulated again
 /// under a recording condition (same scene, same seed: only the condition differs) and every
-/// trained model is evaluated on them with all sensors on.
+/// trained model is evaluated on them with all sensors on, either as the network sees them or
+/// through the live sensor-health monitor.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TestCondition {
     /// Key in results.json and report.md (`rgb_frozen`, `low_light`, `lens_dirt`).
@@ -104,12 +105,21 @@ pub struct TestCondition {
     /// The simulator's condition in its own syntax (`frozen@1`, `low-light:0.1`, `lens-dirt:0.3`;
     /// see `uavsafe_sim::Condition`).
     pub condition: String,
+    /// Evaluate as `uavsafe detect` flies: each frame's tensor goes through the live
+    /// sensor-health monitor (`uavsafe_live::HealthMonitor`), which zeroes the channels of every
+    /// sensor it flags at that frame, before the model sees it. Off: the tensor as recorded.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub health_monitor: bool,
 }
 
 impl TestCondition {
-    /// The three faults of issue 6, at values a user would recognise:
+    /// The three faults of issue 6, at values a user would recognise, and the frozen frame once
+    /// more through the health monitor:
     /// - `rgb_frozen` = `frozen@1`: the RGB camera keeps delivering the frame it took just before
     ///   1 s after the start (a hung driver); DVS and radar keep working.
+    /// - `rgb_frozen_monitored`: the same recordings, each tensor through the live sensor-health
+    ///   monitor first, which flags a frame identical to the previous one byte for byte and zeroes
+    ///   RGB (the network alone cannot tell a frozen frame from a still scene).
     /// - `low_light` = `low-light:0.1`: the hall lit at a tenth of its normal level (most ceiling
     ///   lights off) for the whole recording, at the same fixed exposure, so the RGB frames are
     ///   about 10× darker and noisier; the DVS sees the same dimmed scene.
@@ -117,15 +127,26 @@ impl TestCondition {
     ///   grey veil that hides what lies behind them, for both APS and DVS.
     pub fn standard() -> Vec<TestCondition> {
         [
-            ("rgb_frozen", "frozen@1"),
-            ("low_light", "low-light:0.1"),
-            ("lens_dirt", "lens-dirt:0.3"),
+            ("rgb_frozen", "frozen@1", false),
+            ("low_light", "low-light:0.1", false),
+            ("lens_dirt", "lens-dirt:0.3", false),
+            ("rgb_frozen_monitored", "frozen@1", true),
         ]
-        .map(|(key, condition)| TestCondition {
+        .map(|(key, condition, health_monitor)| TestCondition {
             key: key.into(),
             condition: condition.into(),
+            health_monitor,
         })
         .to_vec()
+    }
+
+    /// The key whose folder holds this condition's recordings: that of the first of `all` (the
+    /// plan's conditions) with the same simulator condition, so that a condition evaluated twice
+    /// (as recorded and through the monitor) is simulated once.
+    pub fn recordings_key<'a>(&'a self, all: &'a [TestCondition]) -> &'a str {
+        all.iter()
+            .find(|c| c.condition == self.condition)
+            .map_or(&self.key, |c| &c.key)
     }
 
     /// The parsed simulator condition.
@@ -159,8 +180,13 @@ impl TestCondition {
             Ok(other) => format!("simulator condition {other}"),
             Err(e) => e.to_string(),
         };
+        let how = if self.health_monitor {
+            "evaluated with all sensors on through the live sensor-health monitor of `uavsafe detect`, which zeroes the channels of each sensor it flags at that frame (a frame identical to the previous one flags RGB)"
+        } else {
+            "evaluated with all sensors on"
+        };
         format!(
-            "`{}` = simulator condition `{}`: {what}; the test acquisitions are simulated again with the same scene and seed, and evaluated with all sensors on.",
+            "`{}` = simulator condition `{}`: {what}; the test acquisitions are simulated again with the same scene and seed, and {how}.",
             self.key, self.condition
         )
     }
@@ -488,9 +514,14 @@ impl ExperimentPlan {
             );
         }
         let tests: usize = folds.iter().map(|f| f.test.len()).sum();
+        let simulated = self
+            .conditions
+            .iter()
+            .filter(|c| c.recordings_key(&self.conditions) == c.key)
+            .count();
         cpu_s.insert(
             "simulate_conditions".to_string(),
-            self.conditions.len() as f64 * tests as f64 * frames / FPS * SIM_CPU_S_PER_S,
+            simulated as f64 * tests as f64 * frames / FPS * SIM_CPU_S_PER_S,
         );
         cpu_s.insert(
             "train".to_string(),
@@ -787,7 +818,15 @@ mod tests {
             let p = ExperimentPlan::preset(name).unwrap();
             p.validate().unwrap();
             let keys: Vec<&str> = p.conditions.iter().map(|c| c.key.as_str()).collect();
-            assert_eq!(keys, ["rgb_frozen", "low_light", "lens_dirt"]);
+            assert_eq!(
+                keys,
+                [
+                    "rgb_frozen",
+                    "low_light",
+                    "lens_dirt",
+                    "rgb_frozen_monitored"
+                ]
+            );
         }
         let c = TestCondition::standard();
         assert!(matches!(
@@ -800,6 +839,11 @@ mod tests {
             c[1].describe()
         );
         assert!(c[2].describe().contains("30 %"), "{}", c[2].describe());
+        // The monitored frozen frame reads the recordings of the plain one.
+        assert!(c[3].health_monitor && !c[0].health_monitor);
+        assert_eq!(c[3].recordings_key(&c), "rgb_frozen");
+        assert_eq!(c[1].recordings_key(&c), "low_light");
+        assert!(c[3].describe().contains("health monitor"));
         assert!(ExperimentPlan::preset("huge").is_err());
     }
 
@@ -809,6 +853,7 @@ mod tests {
         p.conditions.push(TestCondition {
             key: "rgb_fault".into(),
             condition: "blackout".into(),
+            health_monitor: false,
         });
         assert!(p.validate().unwrap_err().to_string().contains("rgb_fault"));
         let mut p = ExperimentPlan::tiny();

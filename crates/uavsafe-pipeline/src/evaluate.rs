@@ -50,6 +50,17 @@ pub fn predict_dataset<P: Predictor + ?Sized>(
     test: &FrameDataset,
     sets: &[SensorSet],
 ) -> Result<SetPredictions, PipelineError> {
+    predict_dataset_with(predictor, test, sets, &|_, _, _| {})
+}
+
+/// [`predict_dataset`] with `prepare(recording, frame, tensor)` applied to each frame's tensor
+/// before the sets zero theirs: e.g. the zeroing a sensor-health monitor decided for that frame.
+pub fn predict_dataset_with<P: Predictor + ?Sized>(
+    predictor: &mut P,
+    test: &FrameDataset,
+    sets: &[SensorSet],
+    prepare: &dyn Fn(&str, u32, &mut [f32]),
+) -> Result<SetPredictions, PipelineError> {
     let (h, w) = predictor.input_dims();
     let size = INPUT_CHANNELS * h * w;
     let mut out = SetPredictions {
@@ -77,8 +88,10 @@ pub fn predict_dataset<P: Predictor + ?Sized>(
                 present: s.present,
                 bbox: s.bbox,
             });
+            let mut tensor = s.tensor;
+            prepare(&s.recording, s.frame, &mut tensor);
             out.frames.push((s.recording, s.frame));
-            base.extend_from_slice(&s.tensor);
+            base.extend_from_slice(&tensor);
         }
         for &set in sets {
             let mut batch = base.clone();

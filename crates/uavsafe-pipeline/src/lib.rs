@@ -18,7 +18,8 @@ pub use dataset::{
 };
 pub use error::PipelineError;
 pub use evaluate::{
-    BATCH, ModelEvaluation, SetPredictions, evaluate, evaluate_model, predict_dataset, summarize,
+    BATCH, ModelEvaluation, SetPredictions, evaluate, evaluate_model, predict_dataset,
+    predict_dataset_with, summarize,
 };
 pub use predictor::Predictor;
 pub use sensor_set::SensorSet;

@@ -309,6 +309,7 @@ mod tests {
                 ConditionPredictions {
                     truths: ctruths,
                     predictions: cpreds,
+                    zeroed: None,
                 },
             )]),
         }
@@ -338,6 +339,7 @@ mod tests {
         TestCondition {
             key: "low_light".into(),
             condition: "low-light:0.1".into(),
+            health_monitor: false,
         }
     }
 

@@ -85,6 +85,9 @@ pub(crate) fn ensure_conditions(
     }
     let mut jobs = Vec::new();
     for c in &ctx.plan.conditions {
+        if c.recordings_key(&ctx.plan.conditions) != c.key {
+            continue;
+        }
         let condition = c.parse()?;
         for (spec, duration_s, own) in &sources {
             let dir = layout.condition(&c.key).join(&spec.name);
@@ -124,7 +127,14 @@ pub(crate) fn ensure_conditions(
             })
             .collect::<Result<Vec<()>, ExperimentError>>()?;
     }
-    check_labels(&ctx.plan.conditions, layout, data, &tests, &mut result);
+    check_labels(
+        &ctx.plan.conditions,
+        &ctx.plan.conditions,
+        layout,
+        data,
+        &tests,
+        &mut result,
+    );
     Ok(result)
 }
 
@@ -151,7 +161,7 @@ pub(crate) fn ready_conditions(
         .filter(|c| {
             let done = tests.iter().all(|name| {
                 layout
-                    .condition(&c.key)
+                    .condition(c.recordings_key(&ctx.plan.conditions))
                     .join(name)
                     .join("recording.toml")
                     .is_file()
@@ -166,14 +176,22 @@ pub(crate) fn ready_conditions(
         })
         .cloned()
         .collect();
-    check_labels(&simulated, layout, data, &tests, &mut result);
+    check_labels(
+        &simulated,
+        &ctx.plan.conditions,
+        layout,
+        data,
+        &tests,
+        &mut result,
+    );
     Ok(result)
 }
 
-/// Adds every one of `conditions` to `result.ready`, with a note for each whose labels differ
-/// from the clean recordings' on some of `tests`.
+/// Adds every one of `conditions` (of the plan's `all`) to `result.ready`, with a note for each
+/// whose labels differ from the clean recordings' on some of `tests`.
 fn check_labels(
     conditions: &[TestCondition],
+    all: &[TestCondition],
     layout: &Layout,
     data: &Path,
     tests: &[&String],
@@ -185,7 +203,7 @@ fn check_labels(
             let a = fs::read(data.join(name).join(uavsafe_data::recording::LABELS_FILE));
             let b = fs::read(
                 layout
-                    .condition(&c.key)
+                    .condition(c.recordings_key(all))
                     .join(name)
                     .join(uavsafe_data::recording::LABELS_FILE),
             );

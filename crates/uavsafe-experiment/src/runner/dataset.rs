@@ -12,6 +12,7 @@ use uavsafe_data::frame_dataset::{CacheConfig, CacheDtype, FrameDataset};
 use uavsafe_data::tensor::TensorSpec;
 
 use super::layout::Layout;
+use super::monitor::MonitorZeroing;
 use super::{Context, Event};
 use crate::error::ExperimentError;
 use crate::plan::TestCondition;
@@ -69,8 +70,19 @@ pub(crate) struct FoldDatasets {
     pub validation: Option<FrameDataset>,
     /// The test acquisitions, clean.
     pub test: FrameDataset,
-    /// Condition key → the test acquisitions simulated again under it.
-    pub conditions: Vec<(String, FrameDataset)>,
+    /// The test acquisitions simulated again under each test condition.
+    pub conditions: Vec<ConditionSet>,
+}
+
+/// The test acquisitions of one test condition.
+pub(crate) struct ConditionSet {
+    /// The condition's key.
+    pub key: String,
+    /// Its recordings.
+    pub data: FrameDataset,
+    /// What the live sensor-health monitor zeroes at each frame, for a condition evaluated
+    /// through it.
+    pub monitor: Option<MonitorZeroing>,
 }
 
 impl FoldDatasets {
@@ -95,9 +107,23 @@ impl FoldDatasets {
             let dirs: Vec<PathBuf> = fold
                 .test
                 .iter()
-                .map(|n| layout.condition(&c.key).join(n))
+                .map(|n| {
+                    layout
+                        .condition(c.recordings_key(&ctx.plan.conditions))
+                        .join(n)
+                })
                 .collect();
-            faulted.push((c.key.clone(), open(&dirs)?));
+            let data = open(&dirs)?;
+            let monitor = if c.health_monitor {
+                Some(MonitorZeroing::replay(&dirs, &data, calibration)?)
+            } else {
+                None
+            };
+            faulted.push(ConditionSet {
+                key: c.key.clone(),
+                data,
+                monitor,
+            });
         }
         Ok(Self {
             train: open(&paths(&fold.train))?,
@@ -117,7 +143,7 @@ impl FoldDatasets {
         for ds in [&self.train, &self.test]
             .into_iter()
             .chain(self.validation.as_ref())
-            .chain(self.conditions.iter().map(|(_, ds)| ds))
+            .chain(self.conditions.iter().map(|c| &c.data))
         {
             (0..ds.len())
                 .into_par_iter()

@@ -16,7 +16,8 @@
 //! OUT/calibration.toml                          homography estimated from DATA/calibration/ (if DATA has none)
 //! OUT/cache/                                    tensor cache (u8) shared by all runs
 //! OUT/conditions/KEY/REC/                       test acquisition REC simulated again under the
-//!                                               plan's test condition KEY (same scene and seed)
+//!                                               plan's test condition KEY (same scene and seed;
+//!                                               a second key with the same condition reads it)
 //! OUT/timings.json                              wall and CPU seconds per stage, kept over resumes
 //! OUT/runs/MODEL/seed-S/FOLD/                   one training run (uavsafe-nn checkpoint layout)
 //! OUT/runs/MODEL/seed-S/FOLD/predictions.json   its test predictions under every sensor set
@@ -50,6 +51,7 @@ mod conditions;
 mod dataset;
 mod files;
 pub(crate) mod layout;
+mod monitor;
 pub(crate) mod predict;
 mod samples;
 mod scheduler;
@@ -117,7 +119,9 @@ pub fn run(
     let started = Instant::now();
     let layout = Layout::new(&ctx.out);
     uavsafe_fs::create_dir_all(layout.out())?;
-    files::check_plan(&layout, &ctx.plan)?;
+    if let Some(note) = files::check_plan(&layout, &ctx.plan)? {
+        let _ = on_event(Event::Stage(note));
+    }
     ctx.plan.validate()?;
     let previous_wall = read_wall(&layout);
     let mut stages = read_timings(&layout);
@@ -229,7 +233,7 @@ pub fn report_so_far(
         .filter(|f| {
             plan.models.iter().all(|&m| {
                 plan.seeds.iter().all(|&s| {
-                    predict::predictions_complete(&layout.predictions(m, s, &f.name), &plan)
+                    predict::predictions_complete(&layout.predictions(m, s, &f.name), &plan, &[])
                 })
             })
         })
@@ -356,7 +360,7 @@ fn run_fold(
         },
         fold.test.join(", ")
     )));
-    let pending = train::pending_runs(ctx, layout, fold, index, total, on_event)?;
+    let pending = train::pending_runs(ctx, layout, fold, f.conditions, index, total, on_event)?;
     if pending.is_empty() {
         return Ok(false);
     }
@@ -397,10 +401,23 @@ fn report(
         .splice(0..0, aggregate::notes(ctx, data_dir, calibration));
     results.notes.extend(conditions.notes.iter().cloned());
     results.deviations = ctx.plan.deviations();
-    results.conditions = conditions
-        .ready
-        .iter()
-        .map(|c| (c.key.clone(), c.describe()))
-        .collect();
+    results.conditions = BTreeMap::new();
+    for c in &conditions.ready {
+        let mut text = c.describe();
+        if c.health_monitor {
+            // The monitor sees the recordings alone: every run of a fold has the same counts.
+            let (model, seed) = (ctx.plan.models[0], ctx.plan.seeds[0]);
+            let mut counts = Vec::with_capacity(folds.len());
+            for f in folds {
+                let p = predict::read_predictions(&layout.predictions(model, seed, &f.name))?;
+                counts.extend(p.conditions.get(&c.key).and_then(|cp| cp.zeroed));
+            }
+            text.push_str(&format!(
+                " The monitor zeroed {}.",
+                monitor::MonitorZeroing::describe(counts)
+            ));
+        }
+        results.conditions.insert(c.key.clone(), text);
+    }
     Ok(results)
 }

@@ -13,9 +13,10 @@ use super::Context;
 use super::dataset::FoldDatasets;
 use super::files::{write_json_atomic, write_timings};
 use super::layout::Layout;
+use super::monitor::ZeroCounts;
 use super::train::PendingRun;
 use crate::error::ExperimentError;
-use crate::plan::ExperimentPlan;
+use crate::plan::{ExperimentPlan, TestCondition};
 use crate::sensor_set::SensorSet;
 use crate::timing::{self, Clock};
 
@@ -41,6 +42,9 @@ pub(crate) struct ConditionPredictions {
     pub truths: Vec<uavsafe_eval::Truth>,
     /// One prediction per frame.
     pub predictions: Vec<uavsafe_eval::Prediction>,
+    /// For a condition evaluated through the health monitor: how many frames it zeroed what.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zeroed: Option<ZeroCounts>,
 }
 
 /// Predicts with every trained model of a fold (`models[i]` is the final model folder of
@@ -59,14 +63,31 @@ pub(crate) fn predict_fold(
         let device = ctx.backend.device()?;
         let mut net = uavsafe_nn::load_model(model_path, &device)?;
         let mut predictions = predict_sets(&mut net, &data.test, &ctx.plan.sensor_sets)?;
-        for (key, test) in &data.conditions {
-            let p = predict_sets(&mut net, test, &[SensorSet::All])?;
+        for c in &data.conditions {
+            let p = match &c.monitor {
+                None => predict_sets(&mut net, &c.data, &[SensorSet::All])?,
+                Some(m) => {
+                    let p = uavsafe_pipeline::predict_dataset_with(
+                        &mut net,
+                        &c.data,
+                        &[SensorSet::All],
+                        &|rec, frame, t| m.apply(rec, frame, t),
+                    )?;
+                    RunPredictions {
+                        truths: p.truths,
+                        frames: p.frames,
+                        sensors: p.sensors,
+                        conditions: BTreeMap::new(),
+                    }
+                }
+            };
             let predictions_all = p.sensors.into_values().next().unwrap_or_default();
             predictions.conditions.insert(
-                key.clone(),
+                c.key.clone(),
                 ConditionPredictions {
                     truths: p.truths,
                     predictions: predictions_all,
+                    zeroed: c.monitor.as_ref().map(|m| m.counts),
                 },
             );
         }
@@ -102,15 +123,21 @@ pub(crate) fn read_predictions(path: &Path) -> Result<RunPredictions, Experiment
     })
 }
 
-/// `true` when `path` holds a run's predictions that parse and cover the plan's sensor sets: only
-/// then is the run kept on resume (anything else, from a version without atomic writes or a bad
-/// disk, is predicted again and replaced).
-pub(crate) fn predictions_complete(path: &Path, plan: &ExperimentPlan) -> bool {
+/// `true` when `path` holds a run's predictions that parse and cover the plan's sensor sets and
+/// `conditions`: only then is the run kept on resume (anything else, from a version without
+/// atomic writes or one that had fewer test conditions, or from a bad disk, is predicted again
+/// and replaced).
+pub(crate) fn predictions_complete(
+    path: &Path,
+    plan: &ExperimentPlan,
+    conditions: &[TestCondition],
+) -> bool {
     read_predictions(path).is_ok_and(|p| {
         plan.sensor_sets.iter().all(|s| {
             p.sensors
                 .get(s.key())
                 .is_some_and(|v| v.len() == p.truths.len())
         }) && p.frames.len() == p.truths.len()
+            && conditions.iter().all(|c| p.conditions.contains_key(&c.key))
     })
 }

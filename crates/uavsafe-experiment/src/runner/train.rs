@@ -18,6 +18,7 @@ use super::scheduler::{self, Message};
 use super::{Context, Event};
 use crate::error::ExperimentError;
 use crate::plan::ModelKind;
+use crate::plan::TestCondition;
 use crate::source::DatasetSource;
 use crate::timing;
 
@@ -38,12 +39,14 @@ pub(crate) struct PendingRun {
     pub warm_from: Option<PathBuf>,
 }
 
-/// The runs of `fold` still to do, in plan order; a run whose predictions are complete is
-/// announced as cached and skipped. `index` counts every run of the experiment, done or not.
+/// The runs of `fold` still to do, in plan order; a run whose predictions are complete (every
+/// sensor set and every one of `conditions`) is announced as cached and skipped. `index` counts
+/// every run of the experiment, done or not.
 pub(crate) fn pending_runs(
     ctx: &Context,
     layout: &Layout,
     fold: &Fold,
+    conditions: &[TestCondition],
     index: &mut usize,
     total: usize,
     on_event: &mut dyn FnMut(Event<'_>) -> ControlFlow<()>,
@@ -53,7 +56,7 @@ pub(crate) fn pending_runs(
         for &seed in &ctx.plan.seeds {
             let label = Layout::run_label(model, seed, &fold.name);
             let run_dir = layout.run_dir(model, seed, &fold.name);
-            if predictions_complete(&Layout::predictions_in(&run_dir), &ctx.plan) {
+            if predictions_complete(&Layout::predictions_in(&run_dir), &ctx.plan, conditions) {
                 let flow = on_event(Event::Run {
                     label: label.clone(),
                     index: *index,
