@@ -660,7 +660,7 @@ fn paper_preset_dry_run_prints_the_plan_without_running_it() {
         e["cpu_hours"].as_f64().unwrap() > 100.0,
         "no CPU runs it: {e}"
     );
-    assert_eq!(j["plan"]["conditions"].as_array().unwrap().len(), 3);
+    assert_eq!(j["plan"]["conditions"].as_array().unwrap().len(), 4);
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
         0,
