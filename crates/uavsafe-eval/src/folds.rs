@@ -30,6 +30,10 @@ pub struct Summary {
     pub peak_f1: PeakF1,
     /// Average precision (all-point interpolation).
     pub average_precision: f64,
+    /// Share of person frames boxed at IoU ≥ 0.5 whatever the presence score
+    /// ([`PrCurve::localised`]).
+    #[serde(default)]
+    pub localised: f64,
 }
 
 impl Summary {
@@ -41,6 +45,7 @@ impl Summary {
             positives: curve.positives,
             peak_f1: curve.peak_f1(),
             average_precision: curve.average_precision(),
+            localised: curve.localised(),
         }
     }
 }

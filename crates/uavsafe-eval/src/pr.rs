@@ -117,6 +117,13 @@ impl PrCurve {
         })
     }
 
+    /// The recall at threshold 0, where every frame is called present: the share of person frames
+    /// whose box has IoU ≥ the threshold whatever the presence score. No threshold recalls more,
+    /// so it bounds the curve from the side of localisation, as the presence head cannot.
+    pub fn localised(&self) -> f64 {
+        self.points.last().map_or(0.0, |p| p.recall)
+    }
+
     /// The maximum F1 over the points; among equal maxima, the one at the highest threshold.
     pub fn peak_f1(&self) -> PeakF1 {
         let mut best = &self.points[0];
@@ -224,6 +231,23 @@ mod tests {
     fn curve(frames: &[(Prediction, Truth)]) -> PrCurve {
         let (p, t): (Vec<_>, Vec<_>) = frames.iter().copied().unzip();
         PrCurve::compute("test", &p, &t).unwrap()
+    }
+
+    #[test]
+    fn localised_share_counts_boxes_not_scores() {
+        // Three of four person frames boxed (one of them with a score of 0), one box off by half
+        // its width; the absent frames do not count.
+        let c = curve(&[
+            present(0.9, BOX),
+            present(0.0, BOX),
+            present(0.4, BOX),
+            present(0.8, HALF_OFF),
+            absent(0.95),
+            absent(0.1),
+        ]);
+        assert_eq!(c.localised(), 0.75);
+        // No point of the curve recalls more.
+        assert!(c.points.iter().all(|p| p.recall <= c.localised()));
     }
 
     #[test]

@@ -141,6 +141,10 @@ pub struct Results {
     /// Per-fold peak F1 per model and sensor set, over every (seed, fold).
     #[serde(default)]
     pub fold_peak_f1: Table<MeanStd>,
+    /// Pooled share of person frames boxed at IoU ≥ 0.5 whatever the presence score
+    /// ([`crate::PrCurve::localised`]) per model and sensor set, over seeds.
+    #[serde(default)]
+    pub localised: Table<MeanStd>,
     /// Every run, with per-fold figures and its pooled curve.
     #[serde(default)]
     pub runs: Vec<RunResult>,
@@ -189,8 +193,13 @@ impl Results {
     pub fn from_runs(wall_s: f64, runs: Vec<RunResult>) -> Result<Self, EvalError> {
         type Samples = BTreeMap<(String, String), Vec<f64>>;
         let (mut f1, mut ap, mut fold_f1) = (Samples::new(), Samples::new(), Samples::new());
+        let mut localised = Samples::new();
         for r in &runs {
             let key = (r.model.clone(), r.sensors.clone());
+            localised
+                .entry(key.clone())
+                .or_default()
+                .push(r.pooled.localised);
             f1.entry(key.clone()).or_default().push(r.pooled.peak_f1.f1);
             ap.entry(key.clone())
                 .or_default()
@@ -220,6 +229,7 @@ impl Results {
             figures: Vec::new(),
             ap: table("AP", ap)?,
             fold_peak_f1: table("per-fold peak F1", fold_f1)?,
+            localised: table("localised share", localised)?,
             runs,
             sample_frames: Vec::new(),
             notes: Vec::new(),
@@ -636,6 +646,17 @@ fn render_markdown(r: &Results, plots: &[(String, String, Labels)], names: &Voca
     o.push_str("\n## Average precision\n\n");
     o.push_str("All-point interpolated AP (VOC 2010+) of the same pooled curves; mean ± std over n seeds.\n\n");
     table_md(&mut o, &r.ap, &Table::new(), names);
+    if !r.localised.is_empty() {
+        o.push_str("\n## Localisation\n\n");
+        o.push_str(
+            "Share L of the person frames whose box has IoU ≥ 0.5, whatever the presence score: \
+             the recall of the same pooled curves at threshold 0, which no threshold exceeds, so \
+             peak F1 ≤ 2L / (1 + L) even with a perfect presence head. Where peak F1 is near that \
+             bound the box limits it; well below, the presence scores do. Mean ± std over n \
+             seeds.\n\n",
+        );
+        table_md(&mut o, &r.localised, &Table::new(), names);
+    }
     if !r.fold_peak_f1.is_empty() {
         o.push_str("\n## Peak F1 per fold\n\n");
         o.push_str("Each fold's own peak F1; mean ± std over every (seed, fold).\n\n");

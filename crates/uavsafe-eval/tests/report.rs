@@ -116,6 +116,7 @@ fn hand_made() -> Results {
         bootstrap: Some(BootstrapConfig::default()),
         figures: Vec::new(),
         fold_peak_f1: BTreeMap::new(),
+        localised: BTreeMap::new(),
         runs: Vec::new(),
         sample_frames: Vec::new(),
         notes: vec!["preset quick".to_owned()],
@@ -312,6 +313,8 @@ fn runs_aggregate_over_seeds_and_folds_and_plots_are_valid() {
     assert!((saul.mean - (1.0 + s2) / 2.0).abs() < 1e-12);
     let expected_std = ((1.0 - s2) * (1.0 - s2) / 2.0).sqrt();
     assert!((saul.std - expected_std).abs() < 1e-12);
+    // Every person frame of these runs has its true box: all localised, whatever the scores.
+    assert_eq!(r.localised["saul"]["all"], ms(1.0, 0.0, 2));
 
     // No figures asked for: one grid of every model in every sensor set.
     let dir = tempfile::tempdir().unwrap();
@@ -327,6 +330,7 @@ fn runs_aggregate_over_seeds_and_folds_and_plots_are_valid() {
     );
     assert!(files.iter().any(|f| f.ends_with("pr_sensor_sets.svg")));
     let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(md.contains("## Localisation"), "{md}");
     assert!(
         md.contains("[pr_sensor_sets.png](pr_sensor_sets.png)"),
         "{md}"
