@@ -3,8 +3,51 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::EvalError;
-use crate::metrics::{Prediction, Truth};
+use crate::metrics::{IOU_THRESHOLD, Prediction, Truth, iou};
 use crate::pr::{PeakF1, PrCurve};
+
+/// Bins of a person's labelled box height, as a share of the image height: (key, lower bound,
+/// upper bound). For a 1.7 m person seen by the DAVIS346's 250 px focal length over 260 rows, the
+/// share is about 1.6 m / distance: small boxes are people beyond about 6.5 m, large ones nearer
+/// than about 3.3 m (a person cut by the image border or hidden in part counts by what is seen).
+pub const HEIGHT_BINS: [(&str, f64, f64); 3] = [
+    ("small", 0.0, 0.25),
+    ("medium", 0.25, 0.5),
+    ("large", 0.5, f64::INFINITY),
+];
+
+/// The localised share of the person frames of one box-height bin.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HeightShare {
+    /// Key of the bin in [`HEIGHT_BINS`].
+    pub bin: String,
+    /// Person frames whose box falls in the bin.
+    pub positives: usize,
+    /// Share of them boxed at IoU ≥ 0.5 whatever the presence score (0 without any).
+    pub localised: f64,
+}
+
+/// [`HeightShare`] of every bin of [`HEIGHT_BINS`] over `predictions` and their `truths`.
+pub fn height_shares(predictions: &[Prediction], truths: &[Truth]) -> Vec<HeightShare> {
+    HEIGHT_BINS
+        .iter()
+        .map(|&(bin, lo, hi)| {
+            let (mut n, mut hits) = (0usize, 0usize);
+            for (p, t) in predictions.iter().zip(truths) {
+                let h = f64::from(t.bbox[3] - t.bbox[1]);
+                if t.present && h >= lo && h < hi {
+                    n += 1;
+                    hits += (iou(p.bbox, t.bbox) >= IOU_THRESHOLD) as usize;
+                }
+            }
+            HeightShare {
+                bin: bin.to_owned(),
+                positives: n,
+                localised: if n > 0 { hits as f64 / n as f64 } else { 0.0 },
+            }
+        })
+        .collect()
+}
 
 /// The test frames of one fold: one prediction per label, in the same order.
 #[derive(Clone, Copy, Debug)]
@@ -34,6 +77,9 @@ pub struct Summary {
     /// ([`PrCurve::localised`]).
     #[serde(default)]
     pub localised: f64,
+    /// The same share per box-height bin ([`HEIGHT_BINS`]); empty where not computed.
+    #[serde(default)]
+    pub by_height: Vec<HeightShare>,
 }
 
 impl Summary {
@@ -46,6 +92,7 @@ impl Summary {
             peak_f1: curve.peak_f1(),
             average_precision: curve.average_precision(),
             localised: curve.localised(),
+            by_height: Vec::new(),
         }
     }
 }
@@ -70,16 +117,20 @@ pub fn evaluate_folds(folds: &[FoldData<'_>]) -> Result<FoldEvaluation, EvalErro
     let (mut all_p, mut all_t) = (Vec::new(), Vec::new());
     for f in folds {
         let curve = PrCurve::compute(f.name, f.predictions, f.truths)?;
-        summaries.push(Summary::of(f.name, &curve));
+        let mut summary = Summary::of(f.name, &curve);
+        summary.by_height = height_shares(f.predictions, f.truths);
+        summaries.push(summary);
         curves.push(curve);
         all_p.extend_from_slice(f.predictions);
         all_t.extend_from_slice(f.truths);
     }
     let pooled_curve = PrCurve::compute("pooled", &all_p, &all_t)?;
+    let mut pooled = Summary::of("pooled", &pooled_curve);
+    pooled.by_height = height_shares(&all_p, &all_t);
     Ok(FoldEvaluation {
         folds: summaries,
         fold_curves: curves,
-        pooled: Summary::of("pooled", &pooled_curve),
+        pooled,
         pooled_curve,
     })
 }
@@ -87,6 +138,43 @@ pub fn evaluate_folds(folds: &[FoldData<'_>]) -> Result<FoldEvaluation, EvalErro
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn height_bins_split_person_frames_by_box_height() {
+        let t = |h: f32| Truth {
+            present: true,
+            bbox: [0.4, 0.2, 0.5, 0.2 + h],
+        };
+        let hit = |t: &Truth| Prediction {
+            score: 0.5,
+            bbox: t.bbox,
+        };
+        let miss = Prediction {
+            score: 0.5,
+            bbox: [0.0, 0.0, 0.05, 0.05],
+        };
+        // Two small (one boxed), one medium (missed), one large (boxed), one absent frame.
+        let truths = [
+            t(0.1),
+            t(0.2),
+            t(0.3),
+            t(0.6),
+            Truth {
+                present: false,
+                bbox: [0.0; 4],
+            },
+        ];
+        let preds = [hit(&truths[0]), miss, miss, hit(&truths[3]), miss];
+        let s = height_shares(&preds, &truths);
+        let got: Vec<(&str, usize, f64)> = s
+            .iter()
+            .map(|b| (b.bin.as_str(), b.positives, b.localised))
+            .collect();
+        assert_eq!(
+            got,
+            [("small", 2, 0.5), ("medium", 1, 0.0), ("large", 1, 1.0)]
+        );
+    }
 
     const B: [f32; 4] = [0.1, 0.1, 0.5, 0.9];
 

@@ -18,7 +18,9 @@ pub use bootstrap::{
     Arm, BootstrapConfig, Claim, Contrast, Replicates, SampleSize, Verdict, bootstrap,
 };
 pub use error::EvalError;
-pub use folds::{FoldData, FoldEvaluation, Summary, evaluate_folds};
+pub use folds::{
+    FoldData, FoldEvaluation, HEIGHT_BINS, HeightShare, Summary, evaluate_folds, height_shares,
+};
 pub use metrics::{BBox, IOU_THRESHOLD, Prediction, Truth, iou};
 pub use pr::{PeakF1, PrCurve, PrPoint};
 pub use report::{Interim, Results, RunResult, StageTime, Vocabulary, write_report};

@@ -145,6 +145,9 @@ pub struct Results {
     /// ([`crate::PrCurve::localised`]) per model and sensor set, over seeds.
     #[serde(default)]
     pub localised: Table<MeanStd>,
+    /// The same per box-height bin ([`crate::HEIGHT_BINS`]): model → `SENSORS/BIN` → over seeds.
+    #[serde(default)]
+    pub localised_by_height: Table<MeanStd>,
     /// Every run, with per-fold figures and its pooled curve.
     #[serde(default)]
     pub runs: Vec<RunResult>,
@@ -193,13 +196,21 @@ impl Results {
     pub fn from_runs(wall_s: f64, runs: Vec<RunResult>) -> Result<Self, EvalError> {
         type Samples = BTreeMap<(String, String), Vec<f64>>;
         let (mut f1, mut ap, mut fold_f1) = (Samples::new(), Samples::new(), Samples::new());
-        let mut localised = Samples::new();
+        let (mut localised, mut by_height) = (Samples::new(), Samples::new());
         for r in &runs {
             let key = (r.model.clone(), r.sensors.clone());
             localised
                 .entry(key.clone())
                 .or_default()
                 .push(r.pooled.localised);
+            for b in &r.pooled.by_height {
+                if b.positives > 0 {
+                    by_height
+                        .entry((r.model.clone(), format!("{}/{}", r.sensors, b.bin)))
+                        .or_default()
+                        .push(b.localised);
+                }
+            }
             f1.entry(key.clone()).or_default().push(r.pooled.peak_f1.f1);
             ap.entry(key.clone())
                 .or_default()
@@ -230,6 +241,7 @@ impl Results {
             ap: table("AP", ap)?,
             fold_peak_f1: table("per-fold peak F1", fold_f1)?,
             localised: table("localised share", localised)?,
+            localised_by_height: table("localised share by height", by_height)?,
             runs,
             sample_frames: Vec::new(),
             notes: Vec::new(),
@@ -324,6 +336,56 @@ fn cell(m: &MeanStd) -> String {
 }
 
 /// A table of `t`, each cell followed by its interval in `ci` where there is one.
+/// The localised share per box-height bin, one table for all sensors and one for an RGB fault
+/// (where the runs have them), with the person frames of each bin in the header.
+fn by_height_md(out: &mut String, r: &Results, names: &Vocabulary) {
+    for set in ["all", "rgb_fault"] {
+        let mut t: Table<MeanStd> = Table::new();
+        for (m, row) in &r.localised_by_height {
+            for (key, v) in row {
+                if let Some(bin) = key.strip_prefix(set).and_then(|k| k.strip_prefix('/')) {
+                    t.entry(m.clone()).or_default().insert(bin.to_owned(), *v);
+                }
+            }
+        }
+        if t.is_empty() {
+            continue;
+        }
+        // Every run of a set sees the same frames: the first one's counts stand for all.
+        let count = |bin: &str| {
+            r.runs
+                .iter()
+                .find(|x| x.sensors == set)
+                .and_then(|x| x.pooled.by_height.iter().find(|b| b.bin == bin))
+                .map_or(0, |b| b.positives)
+        };
+        let bins = Vocabulary {
+            models: names.models.clone(),
+            sensors: crate::folds::HEIGHT_BINS
+                .iter()
+                .map(|&(bin, lo, hi)| {
+                    let range = if hi.is_finite() {
+                        format!("{lo}–{hi}")
+                    } else {
+                        format!("≥ {lo}")
+                    };
+                    (
+                        bin.to_owned(),
+                        format!("{bin}, h {range} ({} frames)", count(bin)),
+                    )
+                })
+                .collect(),
+        };
+        let _ = writeln!(
+            out,
+            "\n{}, by the labelled box's height h as a share of the image's (about 1.6 m / \
+             distance for a whole person):\n",
+            names.sensors(set)
+        );
+        table_md(out, &t, &Table::new(), &bins);
+    }
+}
+
 fn table_md(out: &mut String, t: &Table<MeanStd>, ci: &Table<[f64; 2]>, names: &Vocabulary) {
     let models = ordered(t.keys(), &names.model_keys());
     let sensors = ordered(t.values().flat_map(|s| s.keys()), &names.sensor_keys());
@@ -656,6 +718,7 @@ fn render_markdown(r: &Results, plots: &[(String, String, Labels)], names: &Voca
              seeds.\n\n",
         );
         table_md(&mut o, &r.localised, &Table::new(), names);
+        by_height_md(&mut o, r, names);
     }
     if !r.fold_peak_f1.is_empty() {
         o.push_str("\n## Peak F1 per fold\n\n");

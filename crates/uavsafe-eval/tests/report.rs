@@ -117,6 +117,7 @@ fn hand_made() -> Results {
         figures: Vec::new(),
         fold_peak_f1: BTreeMap::new(),
         localised: BTreeMap::new(),
+        localised_by_height: BTreeMap::new(),
         runs: Vec::new(),
         sample_frames: Vec::new(),
         notes: vec!["preset quick".to_owned()],
@@ -331,6 +332,10 @@ fn runs_aggregate_over_seeds_and_folds_and_plots_are_valid() {
     assert!(files.iter().any(|f| f.ends_with("pr_sensor_sets.svg")));
     let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(md.contains("## Localisation"), "{md}");
+    assert!(
+        md.contains("All sensors, by the labelled box's height"),
+        "{md}"
+    );
     assert!(
         md.contains("[pr_sensor_sets.png](pr_sensor_sets.png)"),
         "{md}"
