@@ -168,6 +168,13 @@ impl Curriculum {
     }
 }
 
+/// Zeroes modality `m` (0 = RGB, 1 = DVS, 2 = radar) of one CHW sample of 6 planes of `plane`
+/// values: what a dropped or failed sensor looks like to the network.
+pub fn zero(sample: &mut [f32], plane: usize, m: usize) {
+    let range = &MODALITY_CHANNELS[m];
+    sample[range.start * plane..range.end * plane].fill(0.0);
+}
+
 /// Zeroes whole modalities of the `n` samples in `batch` (`n × 6 × plane`, CHW per sample) with
 /// probabilities `p`. Draws exactly three numbers per sample, whatever `p`, so the RNG stream does
 /// not depend on the schedule. Returns, per sample, which modalities were zeroed.
@@ -177,11 +184,11 @@ pub fn apply(batch: &mut [f32], plane: usize, p: [f32; 3], rng: &mut ChaCha8Rng)
         .chunks_mut(per_sample)
         .map(|sample| {
             let mut dropped = [false; 3];
-            for (m, range) in MODALITY_CHANNELS.iter().enumerate() {
+            for m in 0..MODALITY_CHANNELS.len() {
                 let u: f32 = rng.random();
                 if u < p[m] {
                     dropped[m] = true;
-                    sample[range.start * plane..range.end * plane].fill(0.0);
+                    zero(sample, plane, m);
                 }
             }
             dropped

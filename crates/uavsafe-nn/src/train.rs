@@ -307,9 +307,8 @@ impl<S: SampleSource> Run<'_, S> {
             if fusion {
                 // The same frames with the RGB camera failed, as the test's `rgb_fault` fails it.
                 let mut failed = buf.clone();
-                let rgb = &dropout::MODALITY_CHANNELS[0];
                 for sample in failed.chunks_mut(INPUT_CHANNELS * h * w) {
-                    sample[rgb.start * h * w..rgb.end * h * w].fill(0.0);
+                    dropout::zero(sample, h * w, 0);
                 }
                 let out = m.forward(input_tensor(failed, samples.len(), h, w, &plain));
                 fault_predictions.extend(predictions_of(out)?);

@@ -29,7 +29,8 @@ pub(crate) struct ZeroCounts {
 
 /// The monitor's zeroing of every frame of some recordings.
 pub(crate) struct MonitorZeroing {
-    by_frame: BTreeMap<(String, u32), Zeroing>,
+    /// Recording name → frame ordinal → zeroing.
+    by_frame: BTreeMap<String, BTreeMap<u32, Zeroing>>,
     spec: TensorSpec,
     dims: (usize, usize),
     /// Totals over the recordings.
@@ -51,24 +52,28 @@ impl MonitorZeroing {
         for dir in dirs {
             let rec = Recording::open(dir)?;
             let projector = calibration.map(|c| c.projector(rec.meta().radar.d_max_m));
-            let name = rec.meta().name.clone();
             let mut replay = Replay::open(&rec, spec, projector, HealthConfig::default())?;
             dims = replay.tensorizer().dims();
+            let frames: &mut BTreeMap<u32, Zeroing> =
+                by_frame.entry(rec.meta().name.clone()).or_default();
             while let Some(f) = replay.next_frame()? {
                 // A missing frame is the watchdog's output for a period without one: the
                 // dataset has no sample for it.
                 if !f.missing {
-                    by_frame.insert((name.clone(), f.index), f.health.zeroing);
+                    frames.insert(f.index, f.health.zeroing);
                 }
             }
         }
         let mut counts = ZeroCounts::default();
         for (name, frame) in dataset.frame_ids() {
-            let z = by_frame.get(&(name.to_string(), frame)).ok_or_else(|| {
-                ExperimentError::Plan(format!(
-                    "{name} frame {frame}: the live replay gave no output for this frame"
-                ))
-            })?;
+            let z = by_frame
+                .get(name)
+                .and_then(|r| r.get(&frame))
+                .ok_or_else(|| {
+                    ExperimentError::Plan(format!(
+                        "{name} frame {frame}: the live replay gave no output for this frame"
+                    ))
+                })?;
             counts.frames += 1;
             counts.rgb += z.rgb as usize;
             counts.dvs += (z.dvs || !z.hot_pixels.is_empty()) as usize;
@@ -100,7 +105,7 @@ impl MonitorZeroing {
 
     /// Zeroes in `tensor` (frame `frame` of `recording`) what the monitor zeroed there.
     pub(crate) fn apply(&self, recording: &str, frame: u32, tensor: &mut [f32]) {
-        if let Some(z) = self.by_frame.get(&(recording.to_string(), frame)) {
+        if let Some(z) = self.by_frame.get(recording).and_then(|r| r.get(&frame)) {
             let (h, w) = self.dims;
             z.apply(tensor, h, w, self.spec.downscale as usize);
         }
@@ -138,7 +143,7 @@ mod tests {
         // 30 frames per second: frame 18 starts at 0.6 s.
         let frozen: Vec<u32> = ds
             .frame_ids()
-            .filter(|(r, f)| m.by_frame[&(r.to_string(), *f)].rgb)
+            .filter(|(r, f)| m.by_frame[*r][f].rgb)
             .map(|(_, f)| f)
             .collect();
         assert!(frozen.iter().all(|&f| f >= 18), "{frozen:?}");

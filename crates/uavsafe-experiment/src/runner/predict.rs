@@ -64,23 +64,18 @@ pub(crate) fn predict_fold(
         let mut net = uavsafe_nn::load_model(model_path, &device)?;
         let mut predictions = predict_sets(&mut net, &data.test, &ctx.plan.sensor_sets)?;
         for c in &data.conditions {
-            let p = match &c.monitor {
-                None => predict_sets(&mut net, &c.data, &[SensorSet::All])?,
-                Some(m) => {
-                    let p = uavsafe_pipeline::predict_dataset_with(
-                        &mut net,
-                        &c.data,
-                        &[SensorSet::All],
-                        &|rec, frame, t| m.apply(rec, frame, t),
-                    )?;
-                    RunPredictions {
-                        truths: p.truths,
-                        frames: p.frames,
-                        sensors: p.sensors,
-                        conditions: BTreeMap::new(),
-                    }
+            // What the monitor zeroed at each frame, for a condition evaluated through it.
+            let prepare = |rec: &str, frame: u32, t: &mut [f32]| {
+                if let Some(m) = &c.monitor {
+                    m.apply(rec, frame, t);
                 }
             };
+            let p = uavsafe_pipeline::predict_dataset_with(
+                &mut net,
+                &c.data,
+                &[SensorSet::All],
+                &prepare,
+            )?;
             let predictions_all = p.sensors.into_values().next().unwrap_or_default();
             predictions.conditions.insert(
                 c.key.clone(),
