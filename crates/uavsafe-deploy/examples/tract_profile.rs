@@ -1,7 +1,10 @@
 //! Where tract spends its time on the detector: every node of the optimised plan timed over a
 //! number of runs at batch 1, summed per operator, largest first.
 //!
-//! `cargo run --release -p uavsafe-deploy --example tract_profile [-- HEIGHT WIDTH RUNS]`
+//! `cargo run --release -p uavsafe-deploy --example tract_profile [-- [--int8] HEIGHT WIDTH RUNS]`
+//!
+//! `--int8` profiles the int8 QDQ file of `uavsafe export --int8` instead (ranges calibrated on
+//! eight frames of the same synthetic pattern as the timed input: for speed, not accuracy).
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -11,11 +14,22 @@ use tract_onnx::prelude::*;
 use uavsafe_deploy::bench::bench_model;
 use uavsafe_deploy::export::export_model;
 use uavsafe_deploy::onnx_io::write_model;
+use uavsafe_deploy::quantize::{QuantizeConfig, quantize_model};
+
+/// A deterministic input pattern in [0, 1); `k` varies it between calibration frames.
+fn pattern(c: usize, y: usize, x: usize, k: usize) -> f32 {
+    ((c * 31 + y * 7 + x * 3 + k * 5) % 17) as f32 / 17.0
+}
 
 fn main() -> TractResult<()> {
-    let args: Vec<usize> = std::env::args()
-        .skip(1)
-        .map(|a| a.parse().expect("HEIGHT WIDTH RUNS"))
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let int8 = args.first().is_some_and(|a| a == "--int8");
+    if int8 {
+        args.remove(0);
+    }
+    let args: Vec<usize> = args
+        .iter()
+        .map(|a| a.parse().expect("[--int8] HEIGHT WIDTH RUNS"))
         .collect();
     let (h, w, runs) = match args[..] {
         [h, w, r] => (h, w, r),
@@ -24,7 +38,21 @@ fn main() -> TractResult<()> {
     let dir = tempfile::tempdir()?;
     let path = dir.path().join("model.onnx");
     let model = bench_model(h, w, 0)?;
-    write_model(&export_model(&model)?.model, &path)?;
+    let float = export_model(&model)?.model;
+    if int8 {
+        let calib: Vec<Vec<f32>> = (0..8)
+            .map(|k| {
+                (0..6 * h * w)
+                    .map(|i| pattern(i / (h * w), i / w % h, i % w, k))
+                    .collect()
+            })
+            .collect();
+        let cfg = QuantizeConfig::default();
+        let (q, _) = quantize_model(&float, &path, &calib, &cfg, &mut |_, _| {})?;
+        write_model(&q, &path)?;
+    } else {
+        write_model(&float, &path)?;
+    }
     let exec = Executor::multithread(2);
     let plan = multithread_tract_scope(exec.clone(), || {
         tract_onnx::onnx()
@@ -33,10 +61,9 @@ fn main() -> TractResult<()> {
             .into_optimized()?
             .into_runnable()
     })?;
-    let input: Tensor = tract_ndarray::Array4::from_shape_fn((1, 6, h, w), |(_, c, y, x)| {
-        ((c * 31 + y * 7 + x * 3) % 17) as f32 / 17.0
-    })
-    .into();
+    let input: Tensor =
+        tract_ndarray::Array4::from_shape_fn((1, 6, h, w), |(_, c, y, x)| pattern(c, y, x, 0))
+            .into();
     let mut per_op: BTreeMap<String, (Duration, usize)> = BTreeMap::new();
     let mut total = Duration::ZERO;
     multithread_tract_scope(exec, || -> TractResult<()> {
@@ -61,7 +88,11 @@ fn main() -> TractResult<()> {
     let mut rows: Vec<_> = per_op.into_iter().collect();
     rows.sort_by_key(|r| std::cmp::Reverse(r.1.0));
     let ms = |d: Duration| d.as_secs_f64() * 1e3 / runs as f64;
-    println!("{h}x{w}, batch 1, 2 threads: {:.2} ms per run", ms(total));
+    let kind = if int8 { "int8 QDQ" } else { "float" };
+    println!(
+        "{kind} {h}x{w}, batch 1, 2 threads: {:.2} ms per run",
+        ms(total)
+    );
     for (op, (d, n)) in rows {
         println!("{:>8.3} ms  {:>4} calls/run  {op}", ms(d), n / runs);
     }

@@ -452,6 +452,12 @@ impl ExperimentPlan {
                 self.augment.rgb_gain[0],
                 self.augment.rgb_gain[1]
             ));
+            if self.augment.zoom_out > 0.0 {
+                d.push(format!(
+                    "Zoom-out augmentation: with p = {} every channel and the box shrink by ×{}–{} into a random place of the frame (RGB around it at its mean colour, DVS and radar at 0), to show the network far people. The paper names none.",
+                    self.augment.zoom_out, self.augment.zoom_scale[0], self.augment.zoom_scale[1]
+                ));
+            }
         }
         d.push("Radar detections that the drone's own motion explains (static clutter, its velocity fitted on the detections) are dropped before the columns are drawn, by default (`calibration.toml` `[static_clutter]`, DESIGN.md §6); the paper draws every on-chip detection.".into());
         if self.epochs_box % 2 == 1 || self.epochs_presence % 2 == 1 {
@@ -640,6 +646,7 @@ impl ExperimentPlan {
             hflip: 0.5,
             shift: 0.06,
             rgb_gain: [0.7, 1.3],
+            ..Augment::NONE
         }
     }
 

@@ -1,12 +1,16 @@
 //! Present/absent frame counts of every acquisition of the table, from the labels' geometry alone
 //! (`acquisition::frame_labels`, no sensor simulated), and how the people in view are framed: the
 //! share of boxes cut by the image edge (a person too close, or walking in or out) and the median
-//! box height.
+//! box height, and the share of small boxes (a far subject).
 //!
 //! `cargo run --release -p uavsafe-sim --example label_share -- [DURATION_S] [SEED] [NAME...]`
 
 use uavsafe_sim::acquisition::{Setup, SimConfig, frame_labels};
 use uavsafe_sim::table;
+
+/// The eval report's "small" box-height bin (`uavsafe_eval::HEIGHT_BINS`), which this crate does
+/// not depend on.
+const SMALL: f32 = 0.25;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -15,7 +19,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let only = &args[args.len().min(2)..];
     let cfg = SimConfig::default();
     let (mut present, mut total) = (0usize, 0usize);
-    let (mut cut, mut heights) = (0usize, Vec::new());
+    let (mut cut, mut heights, mut small) = (0usize, Vec::new(), 0usize);
     for spec in table::acquisitions(seed) {
         if !only.is_empty() && !only.contains(&spec.name) {
             continue;
@@ -23,13 +27,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let setup = Setup::for_spec(&spec, duration);
         let labels = frame_labels(&setup, &cfg, duration)?;
         let p = labels.iter().filter(|l| l.present).count();
+        let far = labels
+            .iter()
+            .filter(|l| l.present && l.bbox[3] - l.bbox[1] < SMALL)
+            .count();
         let trace: String = labels
             .iter()
             .step_by(3)
             .map(|l| if l.present { '#' } else { '.' })
             .collect();
-        println!("{:<22} {:>4}/{:<4} {trace}", spec.name, p, labels.len());
+        println!(
+            "{:<22} {:>4}/{:<4} small {far:>4} {trace}",
+            spec.name,
+            p,
+            labels.len()
+        );
         present += p;
+        small += far;
         total += labels.len();
         for l in labels.iter().filter(|l| l.present) {
             let [x1, y1, x2, y2] = l.bbox;
@@ -41,6 +55,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     heights.sort_by(f32::total_cmp);
+    println!(
+        "small boxes (under {SMALL} of the image high) {small} of {present}: {:.1} %",
+        100.0 * small as f64 / present.max(1) as f64
+    );
     println!(
         "boxes cut by the image edge {:.1} %, median box height {:.2} of the image",
         100.0 * cut as f64 / present.max(1) as f64,
