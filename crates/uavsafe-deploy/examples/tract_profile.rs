@@ -4,7 +4,8 @@
 //! `cargo run --release -p uavsafe-deploy --example tract_profile [-- [--int8] HEIGHT WIDTH RUNS]`
 //!
 //! `--int8` profiles the int8 QDQ file of `uavsafe export --int8` instead (ranges calibrated on
-//! eight frames of the same synthetic pattern as the timed input: for speed, not accuracy).
+//! eight frames of the same synthetic pattern as the timed input: for speed, not accuracy);
+//! `--onnx FILE` profiles that file (one input of `1 × C × HEIGHT × WIDTH`, C read from it).
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -27,6 +28,13 @@ fn main() -> TractResult<()> {
     if int8 {
         args.remove(0);
     }
+    let file = match args.first().map(String::as_str) {
+        Some("--onnx") if args.len() > 1 => {
+            args.remove(0);
+            Some(std::path::PathBuf::from(args.remove(0)))
+        }
+        _ => None,
+    };
     let args: Vec<usize> = args
         .iter()
         .map(|a| a.parse().expect("[--int8] HEIGHT WIDTH RUNS"))
@@ -36,10 +44,31 @@ fn main() -> TractResult<()> {
         _ => (260, 346, 20),
     };
     let dir = tempfile::tempdir()?;
-    let path = dir.path().join("model.onnx");
-    let model = bench_model(h, w, 0)?;
-    let float = export_model(&model)?.model;
-    if int8 {
+    let path = file.clone().unwrap_or_else(|| dir.path().join("model.onnx"));
+    let float = if file.is_some() {
+        uavsafe_deploy::onnx_io::read_model(&path)?
+    } else {
+        export_model(&bench_model(h, w, 0)?)?.model
+    };
+    let channels = float
+        .graph
+        .as_ref()
+        .and_then(|g| g.input.first())
+        .and_then(|i| i.r#type.as_ref())
+        .and_then(|t| match &t.value {
+            Some(tract_onnx::pb::type_proto::Value::TensorType(t)) => t.shape.as_ref(),
+            _ => None,
+        })
+        .and_then(|s| s.dim.get(1))
+        .and_then(|d| match d.value {
+            Some(tract_onnx::pb::tensor_shape_proto::dimension::Value::DimValue(v)) => {
+                Some(v as usize)
+            }
+            _ => None,
+        })
+        .unwrap_or(6);
+    // A file of the user's is read as it is; the seeded model is written (int8 or float) first.
+    if file.is_none() && int8 {
         let calib: Vec<Vec<f32>> = (0..8)
             .map(|k| {
                 (0..6 * h * w)
@@ -50,19 +79,21 @@ fn main() -> TractResult<()> {
         let cfg = QuantizeConfig::default();
         let (q, _) = quantize_model(&float, &path, &calib, &cfg, &mut |_, _| {})?;
         write_model(&q, &path)?;
-    } else {
+    } else if file.is_none() {
         write_model(&float, &path)?;
     }
     let exec = Executor::multithread(2);
     let plan = multithread_tract_scope(exec.clone(), || {
         tract_onnx::onnx()
             .model_for_path(&path)?
-            .with_input_fact(0, f32::fact([1, 6, h, w]).into())?
+            .with_input_fact(0, f32::fact([1, channels, h, w]).into())?
             .into_optimized()?
             .into_runnable()
     })?;
     let input: Tensor =
-        tract_ndarray::Array4::from_shape_fn((1, 6, h, w), |(_, c, y, x)| pattern(c, y, x, 0))
+        tract_ndarray::Array4::from_shape_fn((1, channels, h, w), |(_, c, y, x)| {
+            pattern(c, y, x, 0)
+        })
             .into();
     let mut per_op: BTreeMap<String, (Duration, usize)> = BTreeMap::new();
     let mut total = Duration::ZERO;
@@ -88,7 +119,11 @@ fn main() -> TractResult<()> {
     let mut rows: Vec<_> = per_op.into_iter().collect();
     rows.sort_by_key(|r| std::cmp::Reverse(r.1.0));
     let ms = |d: Duration| d.as_secs_f64() * 1e3 / runs as f64;
-    let kind = if int8 { "int8 QDQ" } else { "float" };
+    let kind = match (&file, int8) {
+        (Some(f), _) => f.display().to_string(),
+        (None, true) => "int8 QDQ".into(),
+        (None, false) => "float".into(),
+    };
     println!(
         "{kind} {h}x{w}, batch 1, 2 threads: {:.2} ms per run",
         ms(total)
