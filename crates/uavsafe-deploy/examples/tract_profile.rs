@@ -44,7 +44,9 @@ fn main() -> TractResult<()> {
         _ => (260, 346, 20),
     };
     let dir = tempfile::tempdir()?;
-    let path = file.clone().unwrap_or_else(|| dir.path().join("model.onnx"));
+    let path = file
+        .clone()
+        .unwrap_or_else(|| dir.path().join("model.onnx"));
     let float = if file.is_some() {
         uavsafe_deploy::onnx_io::read_model(&path)?
     } else {
@@ -94,7 +96,7 @@ fn main() -> TractResult<()> {
         tract_ndarray::Array4::from_shape_fn((1, channels, h, w), |(_, c, y, x)| {
             pattern(c, y, x, 0)
         })
-            .into();
+        .into();
     let mut per_op: BTreeMap<String, (Duration, usize)> = BTreeMap::new();
     let mut total = Duration::ZERO;
     multithread_tract_scope(exec, || -> TractResult<()> {

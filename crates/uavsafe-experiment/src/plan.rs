@@ -255,11 +255,12 @@ fn one() -> usize {
 }
 
 /// Training samples (forward, berHu, backward, Adam step) per CPU-second and input pixel ×
-/// pixels: `uavsafe bench train --height 65 --width 86 --steps 60` measured 176 samples per
-/// CPU-second (user + sys) on one thread and 185 on two, on this project's 2-core machine at batch
-/// 16; the cost scales with the pixel count (full resolution: 12.3 samples per CPU-second on one
-/// thread, 16× the pixels).
-const TRAIN_SAMPLE_PIXELS_PER_CPU_S: f64 = 175.0 * 65.0 * 86.0;
+/// pixels, end to end: the quick preset's training stage (q8 on this project's 2-core AMD machine,
+/// `timings.json`) took 2 010 CPU-s for 2.350e5 box and 0.864e5 presence sample-epochs and
+/// 0.540e5 validation passes, 140 samples per CPU-second at 65×86. `uavsafe bench train --height 65
+/// --width 86` gives 175 on the same machine: it leaves out reading the tensors, augmentation,
+/// modality dropout, validation bookkeeping and checkpoints. The cost scales with the pixel count.
+const TRAIN_SAMPLE_PIXELS_PER_CPU_S: f64 = 140.0 * 65.0 * 86.0;
 /// The share of frames with a person in view in a simulated acquisition of the quick preset's
 /// length (`cargo run -p uavsafe-sim --example label_share -- 8 1`: 67.7 % at 8 s); the box phase
 /// trains on those frames alone.
@@ -291,6 +292,9 @@ pub struct PlanEstimate {
     pub epochs: (usize, usize),
     /// Sample-epochs of training over all runs (box phase, presence phase).
     pub sample_epochs: (f64, f64),
+    /// Validation forward passes during training (every `frame_stride`-th validation frame per
+    /// epoch, over all runs).
+    pub validation_forwards: f64,
     /// Test evaluations (frames × sensor sets and conditions, over all runs).
     pub test_forwards: f64,
     /// Estimated CPU-seconds: simulation (dataset, test conditions), training, prediction.
@@ -323,8 +327,11 @@ impl PlanEstimate {
         );
         let _ = writeln!(
             o,
-            "training: {:.3e} box + {:.3e} presence sample-epochs; test: {:.3e} forward passes",
-            self.sample_epochs.0, self.sample_epochs.1, self.test_forwards
+            "training: {:.3e} box + {:.3e} presence sample-epochs, {:.3e} validation passes; test: {:.3e} forward passes",
+            self.sample_epochs.0,
+            self.sample_epochs.1,
+            self.validation_forwards,
+            self.test_forwards
         );
         for (k, v) in &self.cpu_s {
             let _ = writeln!(
@@ -497,7 +504,7 @@ impl ExperimentPlan {
             (346 / self.downscale) as usize,
         );
         let per_run = self.models.len() * self.seeds.len();
-        let (mut box_se, mut pres_se, mut test_fw) = (0.0, 0.0, 0.0);
+        let (mut box_se, mut pres_se, mut val_fw, mut test_fw) = (0.0, 0.0, 0.0, 0.0);
         let epochs = (self.epochs_box + self.epochs_presence) as f64;
         for f in &folds {
             let train = f.train.len() as f64 * frames / self.frame_stride.max(1) as f64;
@@ -505,7 +512,7 @@ impl ExperimentPlan {
             box_se += per_run as f64 * train * PRESENT_SHARE * self.epochs_box as f64;
             pres_se += per_run as f64 * train * self.epochs_presence as f64;
             // Validation: one forward pass per `frame_stride`-th frame and epoch.
-            test_fw += per_run as f64 * f.validation.len() as f64 * frames * epochs
+            val_fw += per_run as f64 * f.validation.len() as f64 * frames * epochs
                 / self.frame_stride.max(1) as f64;
             test_fw +=
                 per_run as f64 * test * (self.sensor_sets.len() + self.conditions.len()) as f64;
@@ -531,7 +538,7 @@ impl ExperimentPlan {
         );
         cpu_s.insert(
             "train".to_string(),
-            (box_se + pres_se * FORWARD_FRACTION) * sample_cpu_s,
+            (box_se + (pres_se + val_fw) * FORWARD_FRACTION) * sample_cpu_s,
         );
         cpu_s.insert(
             "predict".to_string(),
@@ -549,6 +556,7 @@ impl ExperimentPlan {
             input: (h, w),
             epochs: (self.epochs_box, self.epochs_presence),
             sample_epochs: (box_se, pres_se),
+            validation_forwards: val_fw,
             test_forwards: test_fw,
             cpu_s,
             cpu_hours: total / 3600.0,
