@@ -335,7 +335,6 @@ fn cell(m: &MeanStd) -> String {
     }
 }
 
-/// A table of `t`, each cell followed by its interval in `ci` where there is one.
 /// The localised share per box-height bin, one table for all sensors and one for an RGB fault
 /// (where the runs have them), with the person frames of each bin in the header.
 fn by_height_md(out: &mut String, r: &Results, names: &Vocabulary) {
@@ -386,6 +385,7 @@ fn by_height_md(out: &mut String, r: &Results, names: &Vocabulary) {
     }
 }
 
+/// A table of `t`, each cell followed by its interval in `ci` where there is one.
 fn table_md(out: &mut String, t: &Table<MeanStd>, ci: &Table<[f64; 2]>, names: &Vocabulary) {
     let models = ordered(t.keys(), &names.model_keys());
     let sensors = ordered(t.values().flat_map(|s| s.keys()), &names.sensor_keys());

@@ -8,9 +8,8 @@
 use uavsafe_sim::acquisition::{Setup, SimConfig, frame_labels};
 use uavsafe_sim::table;
 
-/// The eval report's "small" box-height bin (`uavsafe_eval::HEIGHT_BINS`), which this crate does
-/// not depend on.
-const SMALL: f32 = 0.25;
+/// The upper bound of the eval report's "small" box-height bin: the same far subjects.
+const SMALL: f32 = uavsafe_eval::HEIGHT_BINS[0].2 as f32;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
