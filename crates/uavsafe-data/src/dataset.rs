@@ -161,6 +161,24 @@ impl DatasetManifest {
         Ok(DatasetManifest { recordings })
     }
 
+    /// The duration in seconds of every listed recording under `dir`, by name, from its
+    /// `recording.toml` (nothing else is read).
+    pub fn durations_s(
+        &self,
+        dir: &Path,
+    ) -> Result<std::collections::BTreeMap<String, f64>, DataError> {
+        self.recordings
+            .iter()
+            .map(|r| {
+                let path = dir.join(&r.path).join(crate::recording::META_FILE);
+                Ok((
+                    r.name.clone(),
+                    crate::meta::RecordingMeta::load(&path)?.duration_s,
+                ))
+            })
+            .collect()
+    }
+
     /// Opens every listed recording under `dir`.
     pub fn open_all(&self, dir: &Path) -> Result<Vec<Recording>, DataError> {
         self.recordings
@@ -173,6 +191,7 @@ impl DatasetManifest {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::meta::RecordingMeta;
 
     #[test]
     fn manifest_round_trip_and_duplicate_names() {
@@ -203,6 +222,42 @@ mod tests {
     /// A kill could once leave `dataset.toml` cut anywhere; a cut file cut at a `[[recording]]`
     /// boundary is still valid TOML. Every cut of a written manifest, at every byte, is now an
     /// error naming the file, or (only the final newline cut) the same manifest.
+    #[test]
+    fn durations_come_from_each_recordings_meta_and_a_missing_one_is_named() {
+        let d = tempfile::tempdir().unwrap();
+        let mut m = DatasetManifest::default();
+        for (name, s) in [("h-wall-1", 8.0), ("f-aisles-1", 12.5)] {
+            let mut meta = RecordingMeta::new(name, "x", FlightMode::Hover, Difficulty::Easy);
+            meta.duration_s = s;
+            std::fs::create_dir_all(d.path().join(name)).unwrap();
+            std::fs::write(
+                d.path().join(name).join(crate::recording::META_FILE),
+                meta.to_toml(),
+            )
+            .unwrap();
+            m.recordings.push(DatasetEntry {
+                name: name.into(),
+                path: name.into(),
+                set: "x".into(),
+                difficulty: Difficulty::Easy,
+                mode: FlightMode::Hover,
+            });
+        }
+        let s = m.durations_s(d.path()).unwrap();
+        assert_eq!((s["h-wall-1"], s["f-aisles-1"]), (8.0, 12.5));
+        std::fs::remove_file(
+            d.path()
+                .join("f-aisles-1")
+                .join(crate::recording::META_FILE),
+        )
+        .unwrap();
+        let err = m.durations_s(d.path()).unwrap_err().to_string();
+        assert!(
+            err.contains("f-aisles-1") && err.contains("recording.toml"),
+            "{err}"
+        );
+    }
+
     #[test]
     fn a_cut_manifest_is_an_error_never_a_smaller_dataset() {
         let d = tempfile::tempdir().unwrap();

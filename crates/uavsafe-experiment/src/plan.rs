@@ -275,6 +275,28 @@ const CALIBRATION_S: f64 = 24.0;
 /// Frames per second of the RGB camera (DESIGN.md: 30 FPS APS).
 const FPS: f64 = 30.0;
 
+/// A dataset that a plan reads instead of simulating one: its manifest and the duration of each
+/// recording, which is all [`ExperimentPlan::estimate`] needs of it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DatasetSummary {
+    /// `dataset.toml`.
+    pub manifest: uavsafe_data::DatasetManifest,
+    /// Seconds of each recording (its `recording.toml`'s `duration_s`), by name.
+    pub duration_s: BTreeMap<String, f64>,
+}
+
+impl DatasetSummary {
+    /// Reads `<dir>/dataset.toml` and the `recording.toml` of every recording it lists.
+    pub fn load(dir: &std::path::Path) -> Result<Self, ExperimentError> {
+        let manifest = uavsafe_data::DatasetManifest::load(dir)?;
+        let duration_s = manifest.durations_s(dir)?;
+        Ok(DatasetSummary {
+            manifest,
+            duration_s,
+        })
+    }
+}
+
 /// What a plan will do and roughly cost, without doing it (`uavsafe experiment --dry-run`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlanEstimate {
@@ -481,24 +503,34 @@ impl ExperimentPlan {
         d
     }
 
-    /// What the plan will do and roughly cost on the CPU, with the dataset in `manifest` (or the
-    /// one the plan would simulate when `None`).
-    pub fn estimate(
-        &self,
-        manifest: Option<&uavsafe_data::DatasetManifest>,
-    ) -> Result<PlanEstimate, ExperimentError> {
+    /// What the plan will do and roughly cost on the CPU, with the dataset `data` (or the one the
+    /// plan would simulate when `None`).
+    pub fn estimate(&self, data: Option<&DatasetSummary>) -> Result<PlanEstimate, ExperimentError> {
         self.validate()?;
         let simulated;
-        let (manifest, durations): (&uavsafe_data::DatasetManifest, Option<f64>) = match manifest {
-            Some(m) => (m, None),
+        let (manifest, simulating) = match data {
+            Some(d) => (&d.manifest, false),
             None => {
                 simulated = self.simulated_manifest()?;
-                (&simulated, Some(self.sim.duration_s))
+                (&simulated, true)
             }
         };
         let folds = self.make_folds(manifest)?;
-        // Frames per recording: the plan's duration when simulating, else the paper-like 20 s.
-        let frames = durations.unwrap_or(20.0) * FPS;
+        // Frames of a recording: the plan's duration when simulating, else the recording's own
+        // (the paper's 20 s where it states none).
+        let frames_of = |name: &String| -> f64 {
+            let s = match data {
+                None => self.sim.duration_s,
+                Some(d) => d
+                    .duration_s
+                    .get(name)
+                    .copied()
+                    .filter(|s| *s > 0.0)
+                    .unwrap_or(20.0),
+            };
+            s * FPS
+        };
+        let frames = |names: &[String]| names.iter().map(frames_of).sum::<f64>();
         let (h, w) = (
             (260 / self.downscale) as usize,
             (346 / self.downscale) as usize,
@@ -506,27 +538,28 @@ impl ExperimentPlan {
         let per_run = self.models.len() * self.seeds.len();
         let (mut box_se, mut pres_se, mut val_fw, mut test_fw) = (0.0, 0.0, 0.0, 0.0);
         let epochs = (self.epochs_box + self.epochs_presence) as f64;
+        let mut test_frames = 0.0;
         for f in &folds {
-            let train = f.train.len() as f64 * frames / self.frame_stride.max(1) as f64;
-            let test = f.test.len() as f64 * frames;
+            let train = frames(&f.train) / self.frame_stride.max(1) as f64;
+            let test = frames(&f.test);
+            test_frames += test;
             box_se += per_run as f64 * train * PRESENT_SHARE * self.epochs_box as f64;
             pres_se += per_run as f64 * train * self.epochs_presence as f64;
             // Validation: one forward pass per `frame_stride`-th frame and epoch.
-            val_fw += per_run as f64 * f.validation.len() as f64 * frames * epochs
-                / self.frame_stride.max(1) as f64;
+            val_fw +=
+                per_run as f64 * frames(&f.validation) * epochs / self.frame_stride.max(1) as f64;
             test_fw +=
                 per_run as f64 * test * (self.sensor_sets.len() + self.conditions.len()) as f64;
         }
         let sample_cpu_s = (h * w) as f64 / TRAIN_SAMPLE_PIXELS_PER_CPU_S;
         let mut cpu_s = BTreeMap::new();
-        if durations.is_some() {
+        if simulating {
             let n = manifest.recordings.len() as f64;
             cpu_s.insert(
                 "simulate".to_string(),
                 (n * self.sim.duration_s + CALIBRATION_S) * SIM_CPU_S_PER_S,
             );
         }
-        let tests: usize = folds.iter().map(|f| f.test.len()).sum();
         let simulated = self
             .conditions
             .iter()
@@ -534,7 +567,7 @@ impl ExperimentPlan {
             .count();
         cpu_s.insert(
             "simulate_conditions".to_string(),
-            simulated as f64 * tests as f64 * frames / FPS * SIM_CPU_S_PER_S,
+            simulated as f64 * test_frames / FPS * SIM_CPU_S_PER_S,
         );
         cpu_s.insert(
             "train".to_string(),
@@ -943,6 +976,34 @@ mod tests {
             "{d}"
         );
         assert!(d.contains("rises linearly"), "{d}");
+    }
+
+    #[test]
+    fn a_given_dataset_is_costed_at_its_recordings_own_durations() {
+        let p = ExperimentPlan::quick();
+        let simulated = p.estimate(None).unwrap();
+        let manifest = p.simulated_manifest().unwrap();
+        let at = |s: f64| DatasetSummary {
+            duration_s: manifest
+                .recordings
+                .iter()
+                .map(|r| (r.name.clone(), s))
+                .collect(),
+            manifest: manifest.clone(),
+        };
+        // The plan's own duration: the same training, validation and test work, nothing to simulate.
+        let same = p.estimate(Some(&at(p.sim.duration_s))).unwrap();
+        assert_eq!(same.cpu_s["train"], simulated.cpu_s["train"]);
+        assert_eq!(same.test_forwards, simulated.test_forwards);
+        assert!(!same.cpu_s.contains_key("simulate"));
+        // Recordings twice as long: every count of frames doubles.
+        let double = p.estimate(Some(&at(2.0 * p.sim.duration_s))).unwrap();
+        assert!((double.cpu_s["train"] / same.cpu_s["train"] - 2.0).abs() < 1e-9);
+        assert!((double.test_forwards / same.test_forwards - 2.0).abs() < 1e-9);
+        assert!(
+            (double.cpu_s["simulate_conditions"] / same.cpu_s["simulate_conditions"] - 2.0).abs()
+                < 1e-9
+        );
     }
 
     #[test]

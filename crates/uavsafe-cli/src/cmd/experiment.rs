@@ -65,14 +65,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         plan.seeds = seeds;
     }
     if args.dry_run {
-        let manifest = match &args.data {
+        let data = match &args.data {
             Some(d) => Some(
-                uavsafe_data::DatasetManifest::load(d)
+                uavsafe_experiment::DatasetSummary::load(d)
                     .with_context(|| format!("dataset {}", d.display()))?,
             ),
             None => None,
         };
-        let estimate = plan.estimate(manifest.as_ref())?;
+        let estimate = plan.estimate(data.as_ref())?;
         if args.json {
             let j = serde_json::json!({ "plan": plan, "estimate": estimate });
             println!("{}", serde_json::to_string_pretty(&j)?);
