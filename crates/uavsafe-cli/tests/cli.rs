@@ -635,6 +635,43 @@ fn an_unfinished_experiment_has_an_interim_report_and_report_trains_nothing() {
 }
 
 #[test]
+fn a_measured_dry_run_scales_its_estimate_to_this_machine() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = bin()
+        .args([
+            "experiment",
+            "--preset",
+            "quick",
+            "--dry-run",
+            "--measure",
+            "--json",
+        ])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let j = json_of(&out);
+    let m = &j["machine"];
+    let rate = m["bench_samples_per_s"].as_f64().unwrap();
+    assert!(rate > 0.0, "{m}");
+    // The machine's figure scales the plan's estimate by reference / measured.
+    let factor = m["reference_samples_per_s"].as_f64().unwrap() / rate;
+    let wall = j["estimate"]["wall_hours_2_cores"].as_f64().unwrap();
+    assert!(
+        (m["factor"].as_f64().unwrap() / factor - 1.0).abs() < 1e-9,
+        "{m}"
+    );
+    assert!((m["wall_hours_2_cores"].as_f64().unwrap() / (wall * factor) - 1.0).abs() < 1e-9);
+    // Without --measure nothing is timed.
+    let out = bin()
+        .args(["experiment", "--preset", "quick", "--dry-run", "--json"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(json_of(&out)["machine"].is_null());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+#[test]
 fn paper_preset_dry_run_prints_the_plan_without_running_it() {
     let dir = tempfile::tempdir().unwrap();
     let out = bin()

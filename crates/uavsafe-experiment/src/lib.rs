@@ -28,7 +28,8 @@ pub use uavsafe_pipeline::sensor_set;
 pub use error::ExperimentError;
 pub use evaluate::{ModelEvaluation, evaluate_model, open_test_dataset, summarize};
 pub use plan::{
-    DatasetSummary, ExperimentPlan, FoldPlan, ModelKind, PlanEstimate, SimPlan, TestCondition,
+    DatasetSummary, ExperimentPlan, FoldPlan, MachineEstimate, ModelKind, PlanEstimate, SimPlan,
+    TestCondition,
 };
 pub use runner::{Context, Event, report_so_far, run};
 pub use source::DatasetSource;

@@ -261,6 +261,14 @@ fn one() -> usize {
 /// --width 86` gives 175 on the same machine: it leaves out reading the tensors, augmentation,
 /// modality dropout, validation bookkeeping and checkpoints. The cost scales with the pixel count.
 const TRAIN_SAMPLE_PIXELS_PER_CPU_S: f64 = 140.0 * 65.0 * 86.0;
+/// `uavsafe bench train --height 65 --width 86` (batch 16, flex, 2 threads) on the machine whose
+/// rates the cost model holds (see [`TRAIN_SAMPLE_PIXELS_PER_CPU_S`]), samples per second. A
+/// machine's own figure scales the whole estimate ([`PlanEstimate::on_machine`]): between two
+/// machines of this project that gave 182 and 261, every stage of the quick preset (simulation,
+/// training, prediction) took 1.26–1.35× as long on the slower.
+pub const REFERENCE_BENCH_SAMPLES_PER_S: f64 = 175.0;
+/// The input of that benchmark, height × width.
+pub const REFERENCE_BENCH_INPUT: (usize, usize) = (65, 86);
 /// The share of frames with a person in view in a simulated acquisition of the quick preset's
 /// length (`cargo run -p uavsafe-sim --example label_share -- 8 1`: 67.7 % at 8 s); the box phase
 /// trains on those frames alone.
@@ -329,7 +337,56 @@ pub struct PlanEstimate {
     pub wall_hours_2_cores: f64,
 }
 
+/// A [`PlanEstimate`] scaled to the machine it is printed on (`uavsafe experiment --dry-run
+/// --measure`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MachineEstimate {
+    /// `uavsafe bench train` here at [`REFERENCE_BENCH_INPUT`], samples per second.
+    pub bench_samples_per_s: f64,
+    /// The same on the machine of the cost model ([`REFERENCE_BENCH_SAMPLES_PER_S`]).
+    pub reference_samples_per_s: f64,
+    /// reference / here: how much longer than the estimate every stage takes here.
+    pub factor: f64,
+    /// Estimated CPU-hours here.
+    pub cpu_hours: f64,
+    /// Estimated wall-clock hours on 2 unloaded cores here.
+    pub wall_hours_2_cores: f64,
+}
+
+impl MachineEstimate {
+    /// One line.
+    pub fn to_text(&self) -> String {
+        format!(
+            "on this machine: `bench train` gives {:.0} samples/s at 6×{}×{} against {:.0} on the cost model's, so about {:.2} CPU-hours, {:.2} h wall on 2 unloaded cores",
+            self.bench_samples_per_s,
+            REFERENCE_BENCH_INPUT.0,
+            REFERENCE_BENCH_INPUT.1,
+            self.reference_samples_per_s,
+            self.cpu_hours,
+            self.wall_hours_2_cores
+        )
+    }
+}
+
 impl PlanEstimate {
+    /// The estimate scaled to a machine on which `uavsafe bench train` at
+    /// [`REFERENCE_BENCH_INPUT`] gives `bench_samples_per_s`: every stage's CPU time by the ratio
+    /// of the reference figure to it.
+    pub fn on_machine(&self, bench_samples_per_s: f64) -> MachineEstimate {
+        let factor = if bench_samples_per_s > 0.0 {
+            REFERENCE_BENCH_SAMPLES_PER_S / bench_samples_per_s
+        } else {
+            f64::INFINITY
+        };
+        MachineEstimate {
+            bench_samples_per_s,
+            reference_samples_per_s: REFERENCE_BENCH_SAMPLES_PER_S,
+            factor,
+            cpu_hours: self.cpu_hours * factor,
+            wall_hours_2_cores: self.wall_hours_2_cores * factor,
+        }
+    }
+
     /// Human-readable lines.
     pub fn to_text(&self) -> String {
         use std::fmt::Write as _;
@@ -1004,6 +1061,23 @@ mod tests {
             (double.cpu_s["simulate_conditions"] / same.cpu_s["simulate_conditions"] - 2.0).abs()
                 < 1e-9
         );
+    }
+
+    #[test]
+    fn a_machine_half_as_fast_as_the_cost_models_doubles_the_estimate() {
+        let e = ExperimentPlan::quick().estimate(None).unwrap();
+        let same = e.on_machine(REFERENCE_BENCH_SAMPLES_PER_S);
+        assert_eq!(same.factor, 1.0);
+        assert_eq!(same.wall_hours_2_cores, e.wall_hours_2_cores);
+        let slow = e.on_machine(REFERENCE_BENCH_SAMPLES_PER_S / 2.0);
+        assert!((slow.cpu_hours / e.cpu_hours - 2.0).abs() < 1e-12);
+        assert!((slow.wall_hours_2_cores / e.wall_hours_2_cores - 2.0).abs() < 1e-12);
+        assert!(
+            slow.to_text().contains("88 samples/s"),
+            "{}",
+            slow.to_text()
+        );
+        assert!(e.on_machine(0.0).factor.is_infinite());
     }
 
     #[test]

@@ -47,11 +47,28 @@ pub struct Args {
     /// With --dry-run: print the plan and estimate as one JSON object.
     #[arg(long, requires = "dry_run")]
     pub json: bool,
+    /// With --dry-run: also time a few training steps here (`uavsafe bench train` at 6×65×86,
+    /// a few seconds) and scale the estimate to this machine.
+    #[arg(long, requires = "dry_run")]
+    pub measure: bool,
     /// Write the report of the folds done so far in --out (an interim report while folds are
     /// still to train) and exit, training nothing; the plan is the folder's plan.toml. Safe
     /// beside a running experiment: it only reads runs and rewrites the report files.
     #[arg(long, conflicts_with_all = ["dry_run", "plan", "seeds"], requires = "out")]
     pub report: bool,
+}
+
+/// `uavsafe bench train`'s samples per second at the cost model's reference input, on the
+/// backend the experiment would train with.
+fn measure_training_rate(backend: crate::cmd::train::Backend) -> anyhow::Result<f64> {
+    let (height, width) = uavsafe_experiment::plan::REFERENCE_BENCH_INPUT;
+    let mut config = uavsafe_nn::TrainConfig::paper(uavsafe_nn::ModelConfig {
+        height,
+        width,
+        ..uavsafe_nn::ModelConfig::paper()
+    });
+    config.backend = backend.config();
+    Ok(uavsafe_nn::bench_train(&config, 16, 20)?.samples_per_s)
 }
 
 /// Runs the subcommand.
@@ -73,11 +90,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             None => None,
         };
         let estimate = plan.estimate(data.as_ref())?;
+        let machine = if args.measure {
+            Some(estimate.on_machine(measure_training_rate(args.backend)?))
+        } else {
+            None
+        };
         if args.json {
-            let j = serde_json::json!({ "plan": plan, "estimate": estimate });
+            let j = serde_json::json!({ "plan": plan, "estimate": estimate, "machine": machine });
             println!("{}", serde_json::to_string_pretty(&j)?);
         } else {
             print!("{}", estimate.to_text());
+            if let Some(m) = &machine {
+                println!("{}", m.to_text());
+            }
             println!(
                 "test-time sensor sets: {}",
                 plan.sensor_sets
