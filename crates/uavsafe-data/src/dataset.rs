@@ -219,9 +219,6 @@ mod tests {
         );
     }
 
-    /// A kill could once leave `dataset.toml` cut anywhere; a cut file cut at a `[[recording]]`
-    /// boundary is still valid TOML. Every cut of a written manifest, at every byte, is now an
-    /// error naming the file, or (only the final newline cut) the same manifest.
     #[test]
     fn durations_come_from_each_recordings_meta_and_a_missing_one_is_named() {
         let d = tempfile::tempdir().unwrap();
@@ -258,6 +255,9 @@ mod tests {
         );
     }
 
+    /// A kill could once leave `dataset.toml` cut anywhere; a cut file cut at a `[[recording]]`
+    /// boundary is still valid TOML. Every cut of a written manifest, at every byte, is now an
+    /// error naming the file, or (only the final newline cut) the same manifest.
     #[test]
     fn a_cut_manifest_is_an_error_never_a_smaller_dataset() {
         let d = tempfile::tempdir().unwrap();

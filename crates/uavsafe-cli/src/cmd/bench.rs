@@ -43,6 +43,24 @@ pub enum What {
     All(crate::cmd::bench_all::Args),
 }
 
+/// `uavsafe bench train`: `steps` training steps of the paper's network at `height × width`,
+/// batch `batch`, on `backend`.
+pub(crate) fn bench_train(
+    backend: crate::cmd::train::Backend,
+    batch: usize,
+    height: usize,
+    width: usize,
+    steps: usize,
+) -> anyhow::Result<uavsafe_nn::BenchResult> {
+    let mut config = TrainConfig::paper(ModelConfig {
+        height,
+        width,
+        ..ModelConfig::paper()
+    });
+    config.backend = backend.config();
+    Ok(uavsafe_nn::bench_train(&config, batch, steps)?)
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.what {
@@ -54,13 +72,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             backend,
             json,
         } => {
-            let mut config = TrainConfig::paper(ModelConfig {
-                height,
-                width,
-                ..ModelConfig::paper()
-            });
-            config.backend = backend.config();
-            let r = uavsafe_nn::bench_train(&config, batch, steps)?;
+            let r = bench_train(backend, batch, height, width, steps)?;
             if json {
                 println!("{}", serde_json::to_string(&r)?);
             } else {

@@ -58,19 +58,6 @@ pub struct Args {
     pub report: bool,
 }
 
-/// `uavsafe bench train`'s samples per second at the cost model's reference input, on the
-/// backend the experiment would train with.
-fn measure_training_rate(backend: crate::cmd::train::Backend) -> anyhow::Result<f64> {
-    let (height, width) = uavsafe_experiment::plan::REFERENCE_BENCH_INPUT;
-    let mut config = uavsafe_nn::TrainConfig::paper(uavsafe_nn::ModelConfig {
-        height,
-        width,
-        ..uavsafe_nn::ModelConfig::paper()
-    });
-    config.backend = backend.config();
-    Ok(uavsafe_nn::bench_train(&config, 16, 20)?.samples_per_s)
-}
-
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let mut plan = match &args.plan {
@@ -91,7 +78,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         };
         let estimate = plan.estimate(data.as_ref())?;
         let machine = if args.measure {
-            Some(estimate.on_machine(measure_training_rate(args.backend)?))
+            // `bench train`'s figure at the cost model's reference input, on this backend.
+            let (height, width) = uavsafe_experiment::plan::REFERENCE_BENCH_INPUT;
+            let r = crate::cmd::bench::bench_train(args.backend, 16, height, width, 20)?;
+            Some(estimate.on_machine(r.samples_per_s))
         } else {
             None
         };
