@@ -72,6 +72,15 @@ fn every_comparison_has_our_figure_and_each_peer_a_figure_or_a_reason() {
             }
         }
     }
+    // Live detection runs both pure-Rust engines, each with its own rows.
+    for prefix in ["live detect,", "live detect latency"] {
+        let engines: Vec<&str> = rows
+            .iter()
+            .filter(|r| r["comparison"].as_str().unwrap().starts_with(prefix))
+            .map(|r| r["ours_name"].as_str().unwrap())
+            .collect();
+        assert_eq!(engines, ["burn-flex", "tract"], "{prefix}");
+    }
     // The Rust peer is always there; the Python ones say which Python they could not use.
     let aedat = find("AEDAT4");
     let peers = aedat["peers"].as_array().unwrap();

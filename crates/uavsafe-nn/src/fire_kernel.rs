@@ -12,6 +12,8 @@
 
 use rayon::prelude::*;
 
+use crate::tile::{SharedOut, bias_gemm_rows, rows_per_tile, with_scratch};
+
 /// Sizes of one Fire call: batch, input channels, map height and width, and the squeeze and expand
 /// channel counts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -223,14 +225,26 @@ fn relu_in_place(v: &mut [f32]) {
 /// The 3×3, padding-1 patches of the `s × h × w` map `src` as `(s·9) × (h·w)` columns, row
 /// `ch·9 + ky·3 + kx` holding the map shifted by `(ky − 1, kx − 1)`, zero outside.
 fn im2col3(src: &[f32], s: usize, h: usize, w: usize, col: &mut [f32]) {
+    im2col3_rows(src, s, h, w, 0..h, col);
+}
+
+/// [`im2col3`] for the output rows `rows` only: `(s·9) × (rows.len()·w)` columns.
+fn im2col3_rows(
+    src: &[f32],
+    s: usize,
+    h: usize,
+    w: usize,
+    rows: std::ops::Range<usize>,
+    col: &mut [f32],
+) {
     let p = h * w;
+    let cols = rows.len() * w;
     for ch in 0..s {
         let plane = &src[ch * p..(ch + 1) * p];
         for ky in 0..3 {
             for kx in 0..3 {
-                let row = &mut col[(ch * 9 + ky * 3 + kx) * p..][..p];
-                for y in 0..h {
-                    let dst = &mut row[y * w..(y + 1) * w];
+                let row = &mut col[(ch * 9 + ky * 3 + kx) * cols..][..cols];
+                for (dst, y) in row.chunks_exact_mut(w).zip(rows.clone()) {
                     let Some(yy) = (y + ky).checked_sub(1).filter(|&yy| yy < h) else {
                         dst.fill(0.0);
                         continue;
@@ -306,6 +320,9 @@ fn check(shape: &FireShape, x: &[f32], w: &FireWeights) {
 /// module's output and its squeeze activation.
 pub fn forward(shape: &FireShape, x: &[f32], w: &FireWeights) -> FireForward {
     check(shape, x, w);
+    if shape.n == 1 {
+        return forward_one(shape, x, w);
+    }
     let FireShape {
         c, h, s, e1, e3, ..
     } = *shape;
@@ -341,6 +358,85 @@ pub fn forward(shape: &FireShape, x: &[f32], w: &FireWeights) -> FireForward {
                 relu_in_place(out);
             },
         );
+    FireForward { out, squeezed }
+}
+
+/// Output positions one tile of [`forward_one`] aims at.
+const TILE_COLUMNS: usize = 1024;
+
+/// [`forward`] for one sample (a frame at inference), cut into bands of rows ([`crate::tile`]):
+/// first the squeeze of every band, then both expands of every band, each band on one thread.
+fn forward_one(shape: &FireShape, x: &[f32], w: &FireWeights) -> FireForward {
+    let FireShape {
+        c, h, s, e1, e3, ..
+    } = *shape;
+    let (p, width) = (shape.p(), shape.w);
+    let e = e1 + e3;
+    let rows_per_tile = rows_per_tile(h, width, TILE_COLUMNS);
+    let tiles = h.div_ceil(rows_per_tile);
+    let band = |t: usize| {
+        let y0 = t * rows_per_tile;
+        y0..(y0 + rows_per_tile).min(h)
+    };
+    let mut squeezed = vec![0.0; s * p];
+    let sq = SharedOut::new(&mut squeezed);
+    (0..tiles).into_par_iter().for_each(|t| {
+        let rows = band(t);
+        let (j0, cols) = (rows.start * width, rows.len() * width);
+        // SAFETY: `squeezed` (s·p values) and `x` (c·p) outlive the loop; this band writes
+        // columns `j0..j0 + cols` of every squeeze row, which no other band writes, and reads
+        // the same columns of `x`.
+        unsafe {
+            bias_gemm_rows(
+                sq.get().add(j0),
+                p,
+                (s, cols, c),
+                w.ws.as_ptr(),
+                c,
+                x.as_ptr().add(j0),
+                p,
+                w.bs,
+                true,
+            )
+        };
+    });
+    let mut out = vec![0.0; e * p];
+    let dst = SharedOut::new(&mut out);
+    let squeezed_ref = &squeezed;
+    (0..tiles).into_par_iter().for_each(|t| {
+        let rows = band(t);
+        let (j0, cols) = (rows.start * width, rows.len() * width);
+        with_scratch(s * 9 * cols, |col| {
+            im2col3_rows(squeezed_ref, s, h, width, rows.clone(), col);
+            // SAFETY: `out` (e·p values) outlives the loop; this band writes columns
+            // `j0..j0 + cols` of every output row, which no other band writes. `squeezed` is
+            // only read now, and `col` is this thread's own.
+            unsafe {
+                bias_gemm_rows(
+                    dst.get().add(j0),
+                    p,
+                    (e1, cols, s),
+                    w.we1.as_ptr(),
+                    s,
+                    squeezed_ref.as_ptr().add(j0),
+                    p,
+                    w.be1,
+                    true,
+                );
+                bias_gemm_rows(
+                    dst.get().add(e1 * p + j0),
+                    p,
+                    (e3, cols, s * 9),
+                    w.we3.as_ptr(),
+                    s * 9,
+                    col.as_ptr(),
+                    cols,
+                    w.be3,
+                    true,
+                );
+            }
+        });
+    });
     FireForward { out, squeezed }
 }
 

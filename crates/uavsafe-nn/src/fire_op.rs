@@ -263,9 +263,12 @@ mod tests {
         let device = Device::flex().autodiff();
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         let (mut zeros, mut positive) = (0, 0);
-        // A batch not a multiple of the weight-gradient groups, maps of one row and one pixel.
+        // A batch not a multiple of the weight-gradient groups, maps of one row and one pixel,
+        // single frames cut into bands of rows (the last one shorter).
         for (n, c, h, w, s, e1, e3) in [
             (5, 6, 7, 9, 4, 3, 5),
+            (1, 6, 23, 50, 4, 3, 5),
+            (1, 3, 65, 9, 2, 2, 3),
             (2, 3, 1, 6, 2, 4, 2),
             (1, 4, 1, 1, 3, 2, 3),
             (9, 16, 4, 5, 8, 12, 10),
@@ -307,12 +310,14 @@ mod tests {
             expand3x3: 6,
         };
         let fire = module(spec, &device);
-        let x = draw(&mut rng, [3, 5, 6, 7], &device);
-        assert!(fire.takes_fire_op(&x));
-        fire.forward(x.clone()).into_data().assert_approx_eq::<f32>(
-            &fire.forward_composed(x).into_data(),
-            Tolerance::absolute(1e-5),
-        );
+        for dims in [[3, 5, 6, 7], [1, 5, 40, 70]] {
+            let x = draw(&mut rng, dims, &device);
+            assert!(fire.takes_fire_op(&x));
+            fire.forward(x.clone()).into_data().assert_approx_eq::<f32>(
+                &fire.forward_composed(x).into_data(),
+                Tolerance::absolute(1e-5),
+            );
+        }
     }
 
     #[test]

@@ -12,7 +12,6 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::fire::conv;
-use crate::gemm_conv::conv2d;
 use crate::init;
 
 /// Sizes of a head.
@@ -79,7 +78,7 @@ impl MlpHead {
 
     /// Raw outputs `[N, outputs]` (no final activation).
     pub fn forward(&self, features: Tensor<4>) -> Tensor<2> {
-        let x = relu(conv2d(&self.reduce, features));
+        let x = crate::conv_op::conv2d(&self.reduce, features, true);
         let x: Tensor<2> = x.flatten(1, 3);
         self.fc2.forward(relu(self.fc1.forward(x)))
     }

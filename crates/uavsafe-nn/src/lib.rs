@@ -10,6 +10,8 @@ pub mod bench;
 pub mod berhu;
 pub mod checkpoint;
 pub mod config;
+pub mod conv_kernel;
+pub mod conv_op;
 pub mod data_parallel;
 pub mod dropout;
 pub mod error;
@@ -27,6 +29,7 @@ pub mod predict;
 pub mod sample;
 pub mod squeezenet;
 pub mod synthetic;
+mod tile;
 pub mod train;
 pub mod warm_start;
 

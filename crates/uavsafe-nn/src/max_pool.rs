@@ -146,6 +146,44 @@ fn plane(
     }
 }
 
+/// The max of every window of `x` (`planes × h × w`) without where it was: [`forward`]'s values,
+/// for inference, where no gradient will ask for the argmax. The window's rows first (whole rows
+/// at a time, which vectorises), then its columns.
+pub fn forward_values(p: &PoolShape, x: &[f32]) -> Vec<f32> {
+    assert_eq!(x.len(), p.planes * p.h * p.w, "max pool: input length");
+    let (op, ip) = (p.oh * p.ow, p.h * p.w);
+    let mut out = vec![0.0; p.planes * op];
+    out.par_chunks_mut(op.max(1))
+        .zip(x.par_chunks(ip.max(1)))
+        .for_each_init(
+            || vec![0.0f32; p.w],
+            |col_max, (out, x)| {
+                if x.iter().fold(false, |nan, v| nan | v.is_nan()) {
+                    let mut arg = vec![0u32; op];
+                    plane_with_nan(p, x, out, &mut arg);
+                    return;
+                }
+                for (oy, out) in out.chunks_exact_mut(p.ow).enumerate() {
+                    let y0 = oy * p.s;
+                    col_max.copy_from_slice(&x[y0 * p.w..(y0 + 1) * p.w]);
+                    for y in y0 + 1..(y0 + p.k).min(p.h) {
+                        for (m, &v) in col_max.iter_mut().zip(&x[y * p.w..(y + 1) * p.w]) {
+                            *m = if v > *m { v } else { *m };
+                        }
+                    }
+                    for (ox, o) in out.iter_mut().enumerate() {
+                        let x0 = ox * p.s;
+                        let window = &col_max[x0..(x0 + p.k).min(p.w)];
+                        *o = window[1..]
+                            .iter()
+                            .fold(window[0], |b, &v| if v > b { v } else { b });
+                    }
+                }
+            },
+        );
+    out
+}
+
 /// One plane that holds a NaN, window by window in row-major order: the first NaN, else the
 /// first maximum.
 fn plane_with_nan(p: &PoolShape, x: &[f32], out: &mut [f32], arg: &mut [u32]) {
@@ -226,7 +264,11 @@ fn run(x: &FlexTensor, k: usize, s: usize, ceil: bool) -> (FlexTensor, Vec<u32>,
 
 impl MaxPoolBackend for Flex {
     fn max_pool_nopad(x: FlexTensor, k: usize, s: usize, ceil: bool) -> FlexTensor {
-        run(&x, k, s, ceil).0
+        let x = values(&x);
+        let d = x.layout().shape().to_vec();
+        let p = pool_shape(&x, k, s, ceil);
+        let out = forward_values(&p, x.storage::<f32>());
+        FlexTensor::from_data(TensorData::new(out, [d[0], d[1], p.oh, p.ow]))
     }
 }
 
@@ -399,6 +441,46 @@ mod tests {
             backward(&p, &[1, 1], &[0.5, 2.0]),
             [0.0, 2.5, 0.0, 0.0, 0.0, 0.0]
         );
+    }
+
+    #[test]
+    fn inference_values_are_burns_and_the_tracked_passes() {
+        // Without autodiff the pool takes the values-only pass: burn's pool is its oracle, on
+        // whole and partial (ceil-mode) windows, and the tracked pass's values on a NaN plane.
+        let device = Device::flex();
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        for (k, s, ceil, h, w) in [
+            (3, 2, true, 32, 42),
+            (3, 2, true, 9, 4),
+            (3, 2, false, 65, 86),
+            (2, 2, false, 6, 7),
+            (3, 1, false, 5, 8),
+        ] {
+            let pool = MaxPool2dConfig::new([k, k])
+                .with_strides([s, s])
+                .with_ceil_mode(ceil)
+                .init();
+            let x = crate::init::uniform(&mut rng, [2, 3, h, w], 1.0, &device).val();
+            assert_eq!(
+                max_pool(&pool, x.clone()).into_data(),
+                pool.forward(x).into_data(),
+                "k {k} s {s} ceil {ceil} {h}×{w}"
+            );
+        }
+        let p = PoolShape {
+            planes: 2,
+            h: 3,
+            w: 4,
+            k: 2,
+            s: 2,
+            oh: 1,
+            ow: 2,
+        };
+        let mut x: Vec<f32> = (0..24).map(|i| (i * 7 % 11) as f32).collect();
+        x[13] = f32::NAN;
+        let (want, _) = forward(&p, &x);
+        let got = forward_values(&p, &x);
+        assert_eq!(format!("{got:?}"), format!("{want:?}"));
     }
 
     #[test]

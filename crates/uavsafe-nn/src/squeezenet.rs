@@ -5,13 +5,11 @@
 use burn::module::Module;
 use burn::nn::conv::Conv2d;
 use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
-use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::fire::{Fire, FireSpec, conv};
-use crate::gemm_conv::conv2d;
 
 /// Which SqueezeNet layout (Iandola et al. 2016; torchvision `squeezenet1_0` / `squeezenet1_1`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -167,7 +165,7 @@ impl SqueezeNet {
     /// The backbone with the highway's maps `taps[level]` (each at that level's resolution,
     /// `extra` channels) concatenated at the entry of each level and to the final output.
     pub fn forward_fused(&self, x: Tensor<4>, taps: Option<&[Tensor<4>; LEVELS]>) -> Tensor<4> {
-        let mut x = relu(conv2d(&self.conv1, x));
+        let mut x = crate::conv_op::conv2d(&self.conv1, x, true);
         let mut fires = self.fires.iter();
         for level in 0..LEVELS {
             x = crate::max_pool::max_pool(&self.pool, x);

@@ -2,7 +2,7 @@
 //! run, as a table and as JSON. Simulation against real time; AEDAT4 decoding against the `aedat`
 //! crate, dv-processing and PyPI `aedat`; eq. 8 event frames against tonic; the range–Doppler step
 //! against NumPy and OpenRadar; a training step against PyTorch; inference against onnxruntime and
-//! PyTorch; live detection through tract against onnxruntime. A peer that is not installed is
+//! PyTorch; live detection through burn flex and tract against onnxruntime. A peer that is not installed is
 //! listed as skipped, with the reason.
 
 use std::path::{Path, PathBuf};
@@ -16,8 +16,9 @@ use serde::Serialize;
 use uavsafe_data::dvs::DvsAccumulator;
 use uavsafe_data::{Recording, TensorSpec};
 use uavsafe_deploy::bench::{EngineTiming, bench_infer, bench_model};
-use uavsafe_deploy::engine::{EngineKind, open_engine};
+use uavsafe_deploy::engine::{BurnEngine, Engine, EngineKind, open_engine};
 use uavsafe_live::{DetectOptions, detect};
+use uavsafe_nn::burn::tensor::Device;
 use uavsafe_nn::{ModelConfig, TrainConfig};
 use uavsafe_radar::{RadarParams, RangeDopplerProcessor, Scatterer, Window, synthesize};
 use uavsafe_sensors::aedat::{AedatReader, Packet};
@@ -583,12 +584,12 @@ fn measure(
         rows.push(r);
     }
 
-    // Live detection over the simulated recording, tract against onnxruntime on the same ONNX.
+    // Live detection over the simulated recording: the pure-Rust engines (burn flex on the
+    // weights, tract on their ONNX) against onnxruntime on the same ONNX.
     say(args, "live detection");
     // The same ONNX file the inference rows timed.
     let onnx = bench.onnx.clone();
-    let live = |kind: EngineKind| -> anyhow::Result<(f64, f64)> {
-        let mut engine = open_engine(kind, &onnx)?;
+    let live = |mut engine: Box<dyn Engine>| -> anyhow::Result<(f64, f64)> {
         let spec = TensorSpec::for_input(&rec.meta().intrinsics, engine.input_dims())?;
         let opts = DetectOptions {
             spec,
@@ -612,29 +613,45 @@ fn measure(
         )?;
         Ok((s.fps, s.latency_ms_p99))
     };
-    let (fps, p99) = live(EngineKind::Tract)?;
-    let ort = live(EngineKind::OnnxRuntime).map_err(|e| format!("{e:#}"));
-    let mut r = Row::new(
-        "live detect, simulated recording, 6×260×346".into(),
-        "frames/s",
-        true,
-        "tract",
-        fps,
-    );
-    r.peer(
-        "onnxruntime",
-        ort.as_ref().map(|o| o.0).map_err(Clone::clone),
-    );
-    rows.push(r);
-    let mut r = Row::new(
-        "live detect latency p99 (preprocessing + inference)".into(),
-        "ms",
-        false,
-        "tract",
-        p99,
-    );
-    r.peer("onnxruntime", ort.map(|o| o.1));
-    rows.push(r);
+    let ours = [
+        (
+            "burn-flex",
+            live(Box::new(BurnEngine::from_model(model, Device::flex())))?,
+        ),
+        ("tract", live(open_engine(EngineKind::Tract, &onnx)?)?),
+    ];
+    let ort = open_engine(EngineKind::OnnxRuntime, &onnx)
+        .map_err(anyhow::Error::from)
+        .and_then(live)
+        .map_err(|e| format!("{e:#}"));
+    for (name, (fps, _)) in ours {
+        let mut r = Row::new(
+            "live detect, simulated recording, 6×260×346".into(),
+            "frames/s",
+            true,
+            name,
+            fps,
+        );
+        r.peer(
+            "onnxruntime",
+            ort.as_ref().map(|o| o.0).map_err(Clone::clone),
+        );
+        rows.push(r);
+    }
+    for (name, (_, p99)) in ours {
+        let mut r = Row::new(
+            "live detect latency p99 (preprocessing + inference)".into(),
+            "ms",
+            false,
+            name,
+            p99,
+        );
+        r.peer(
+            "onnxruntime",
+            ort.as_ref().map(|o| o.1).map_err(Clone::clone),
+        );
+        rows.push(r);
+    }
 
     Ok(Report {
         cpu: cpu_model(),
