@@ -201,11 +201,15 @@ impl Phases {
     }
 }
 
-/// `dst[j] = src[j·S]`, with the stride a constant so that the loop vectorises.
+/// `dst[j] = src[j·S]`, as chunks of `S` so that the loop vectorises (no index to bound-check).
 fn gather<const S: usize>(dst: &mut [f32], src: &[f32]) {
-    let src = &src[..(dst.len() - 1) * S + 1];
-    for (j, d) in dst.iter_mut().enumerate() {
-        *d = src[j * S];
+    let whole = (src.len() / S).min(dst.len());
+    let (head, tail) = dst.split_at_mut(whole);
+    for (d, chunk) in head.iter_mut().zip(src.chunks_exact(S)) {
+        *d = chunk[0];
+    }
+    for (j, d) in tail.iter_mut().enumerate() {
+        *d = src[(whole + j) * S];
     }
 }
 

@@ -171,7 +171,24 @@ pub fn forward_values(p: &PoolShape, x: &[f32]) -> Vec<f32> {
                             *m = if v > *m { v } else { *m };
                         }
                     }
-                    for (ox, o) in out.iter_mut().enumerate() {
+                    let mut first = 0;
+                    if p.k == 3 && p.s == 2 {
+                        // SqueezeNet's windows where they are whole, as chunks of two (the
+                        // window's first two columns, then the next chunk's first): no index to
+                        // bound-check, so the loop vectorises.
+                        // Window `ox` is whole and the zip below reaches it while 2·ox + 3 ≤ w.
+                        let whole = ((p.w - 2) / 2).min(p.ow);
+                        for ((o, a), b) in out[..whole]
+                            .iter_mut()
+                            .zip(col_max.chunks_exact(2))
+                            .zip(col_max[2..].chunks_exact(2))
+                        {
+                            let m = if a[1] > a[0] { a[1] } else { a[0] };
+                            *o = if b[0] > m { b[0] } else { m };
+                        }
+                        first = whole;
+                    }
+                    for (ox, o) in out.iter_mut().enumerate().skip(first) {
                         let x0 = ox * p.s;
                         let window = &col_max[x0..(x0 + p.k).min(p.w)];
                         *o = window[1..]
@@ -453,6 +470,9 @@ mod tests {
             (3, 2, true, 32, 42),
             (3, 2, true, 9, 4),
             (3, 2, false, 65, 86),
+            (3, 2, true, 15, 43),
+            (3, 2, false, 16, 21),
+            (3, 2, true, 7, 3),
             (2, 2, false, 6, 7),
             (3, 1, false, 5, 8),
         ] {
