@@ -624,33 +624,33 @@ fn measure(
         .map_err(anyhow::Error::from)
         .and_then(live)
         .map_err(|e| format!("{e:#}"));
-    for (name, (fps, _)) in ours {
-        let mut r = Row::new(
-            "live detect, simulated recording, 6×260×346".into(),
+    let fps: fn(&(f64, f64)) -> f64 = |f| f.0;
+    let p99: fn(&(f64, f64)) -> f64 = |f| f.1;
+    for (comparison, unit, higher_is_faster, pick) in [
+        (
+            "live detect, simulated recording, 6×260×346",
             "frames/s",
             true,
-            name,
             fps,
-        );
-        r.peer(
-            "onnxruntime",
-            ort.as_ref().map(|o| o.0).map_err(Clone::clone),
-        );
-        rows.push(r);
-    }
-    for (name, (_, p99)) in ours {
-        let mut r = Row::new(
-            "live detect latency p99 (preprocessing + inference)".into(),
+        ),
+        (
+            "live detect latency p99 (preprocessing + inference)",
             "ms",
             false,
-            name,
             p99,
-        );
-        r.peer(
-            "onnxruntime",
-            ort.as_ref().map(|o| o.1).map_err(Clone::clone),
-        );
-        rows.push(r);
+        ),
+    ] {
+        for (name, figures) in &ours {
+            let mut r = Row::new(
+                comparison.into(),
+                unit,
+                higher_is_faster,
+                name,
+                pick(figures),
+            );
+            r.peer("onnxruntime", ort.as_ref().map(pick).map_err(Clone::clone));
+            rows.push(r);
+        }
     }
 
     Ok(Report {
