@@ -6,9 +6,10 @@
 //! The maps of this network are small (at most 16×21 after the first pool at 6×65×86), so a
 //! composition of burn ops spends much of a step outside arithmetic: an allocation, a layout copy
 //! and an autodiff node per op. One kernel per Fire does the same arithmetic with one scratch
-//! buffer per sample. Samples run in parallel on the calling rayon pool; the weight gradients are
-//! summed over fixed groups of samples, then the groups in order, so the result does not depend
-//! on the thread count.
+//! buffer per sample. Samples run in parallel on the calling rayon pool, and one sample alone (a
+//! frame at inference) is cut into bands of rows instead ([`crate::tile`]); the weight gradients
+//! are summed over fixed groups of samples, then the groups in order, so the result does not
+//! depend on the thread count.
 
 use rayon::prelude::*;
 

@@ -1,7 +1,8 @@
 //! Max pooling without padding (SqueezeNet's 3×3, stride 2, ceil mode; the highway's stem pool) as
 //! an operation of burn's flex backend, through burn's backend-extension mechanism as
 //! [`crate::fire_op`] is: a separable, branch-free pass per plane that keeps each window's argmax,
-//! and a backward pass that adds each output gradient at its argmax. burn 0.22's flex pool walks
+//! and a backward pass that adds each output gradient at its argmax; without autodiff (inference)
+//! a pass that keeps the values only. burn 0.22's flex pool walks
 //! every window through its general 3-D path with a data-dependent branch per comparison.
 //!
 //! The value is torch's: the window is clipped to the input, a NaN in it wins, ties go to the
@@ -173,10 +174,10 @@ pub fn forward_values(p: &PoolShape, x: &[f32]) -> Vec<f32> {
                     }
                     let mut first = 0;
                     if p.k == 3 && p.s == 2 {
-                        // SqueezeNet's windows where they are whole, as chunks of two (the
-                        // window's first two columns, then the next chunk's first): no index to
-                        // bound-check, so the loop vectorises.
-                        // Window `ox` is whole and the zip below reaches it while 2·ox + 3 ≤ w.
+                        // SqueezeNet's windows as chunks of two (the window's first two
+                        // columns, then the next chunk's first): no index to bound-check, so the
+                        // loop vectorises. The zip reaches window `ox` while 2·ox + 3 ≤ w; the
+                        // windows after it take the general loop below.
                         let whole = ((p.w - 2) / 2).min(p.ow);
                         for ((o, a), b) in out[..whole]
                             .iter_mut()
