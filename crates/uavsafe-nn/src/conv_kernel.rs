@@ -71,14 +71,16 @@ pub fn forward(shape: &ConvShape, x: &[f32], weight: &[f32], bias: &[f32], relu:
     // A 1×1 convolution without stride or padding reads its input as the column matrix itself.
     let pointwise = shape.kernel == [1, 1] && shape.stride == [1, 1] && shape.padding == [0; 4];
     let phases = Phases::new(shape);
-    let mut planes = Vec::new();
-    if !pointwise {
-        planes = vec![0.0f32; n * c * phases.per_channel()];
+    let planes = if pointwise {
+        Vec::new()
+    } else {
+        let mut planes = vec![0.0f32; n * c * phases.per_channel()];
         planes
             .par_chunks_mut(phases.per_channel())
             .zip(x.par_chunks(h * w))
             .for_each(|(dst, src)| phases.split(src, dst));
-    }
+        planes
+    };
     let p = oh * ow;
     let rows_per_tile = rows_per_tile(oh, ow, TILE_COLUMNS);
     let tiles = oh.div_ceil(rows_per_tile);

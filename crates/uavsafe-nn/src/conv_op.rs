@@ -81,17 +81,15 @@ impl ConvBackend for Flex {
 /// `f32` input, a bias, groups and dilation 1 and explicit padding, this module's operation;
 /// elsewhere [`crate::gemm_conv::conv2d`].
 pub fn conv2d(conv: &Conv2d, x: Tensor<4>, with_relu: bool) -> Tensor<4> {
-    let padding = crate::gemm_conv::explicit_padding(conv);
     // Device equality ignores autodiff, so it is asked for apart.
     let ours = x.device() == Device::flex()
         && !x.is_autodiff()
         && !conv.weight.val().is_autodiff()
         && x.dtype() == DType::F32
         && conv.groups == 1
-        && conv.dilation == [1, 1]
-        && conv.bias.is_some()
-        && padding.is_some();
-    let (Some([top, left, bottom, right]), Some(bias), true) = (padding, conv.bias.as_ref(), ours)
+        && conv.dilation == [1, 1];
+    let padding = crate::gemm_conv::explicit_padding(conv);
+    let (true, Some([top, left, bottom, right]), Some(bias)) = (ours, padding, conv.bias.as_ref())
     else {
         let y = crate::gemm_conv::conv2d(conv, x);
         return if with_relu { relu(y) } else { y };

@@ -149,7 +149,8 @@ impl<'a> Mat<'a> {
 }
 
 /// How many threads one matrix product may use: all of the pool's when the batch is too small to
-/// spread samples over them (inference on one frame), else one (the samples run in parallel).
+/// spread samples over them, else one (the samples run in parallel). One sample alone takes
+/// [`forward_one`]'s bands instead in the forward pass.
 fn threads_per_product(batch: usize) -> usize {
     let threads = rayon::current_num_threads();
     if batch < threads { threads } else { 1 }
