@@ -82,7 +82,7 @@ impl Default for SimConfig {
             detector: DetectorConfig::paper(),
             radar_scene: RadarSceneConfig::default(),
             max_step_px: 1.0,
-            min_render_hz: 120.0,
+            min_render_hz: 60.0,
             max_render_hz: 1500.0,
             dvs_enabled: true,
             person_tiles_only: true,

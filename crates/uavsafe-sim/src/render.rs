@@ -5,6 +5,8 @@
 //! box and capsule is projected once per image to a screen rectangle and binned into 16×16 tiles,
 //! sorted by nearest camera depth, so a pixel tests only the few primitives that can cover it and
 //! stops as soon as the nearest remaining one lies behind its current hit; rows run in parallel.
+//! Textures are averaged over each pixel's footprint on the surface (its cone of rays), as a
+//! pixel integrates light over its area.
 
 use rayon::prelude::*;
 use uavsafe_sensors::camera::{Intrinsics, Mount};
@@ -63,7 +65,14 @@ pub struct Renderer {
     pub intrinsics: Intrinsics,
     /// Camera mounting on the drone.
     pub mount: Mount,
+    /// Average the textures over each pixel's footprint
+    /// ([`crate::texture::Material::albedo_filtered`]); off, each pixel takes the texture at its
+    /// centre (a point sample).
+    pub filter_textures: bool,
     rays: Vec<V3>,
+    /// Per pixel, the angle between its ray and its neighbours' (the mean of the horizontal and
+    /// vertical spacing), radians: the spread of its cone of rays.
+    cone: Vec<f64>,
     tiles_x: usize,
     tiles_y: usize,
 }
@@ -85,10 +94,26 @@ impl Renderer {
                 rays.push(normalize(mount.camera_to_body(c)));
             }
         }
+        // Unit rays of a pinhole: the angle to the next pixel's is that between the unprojected
+        // points one pixel apart, the same in the camera and body frames.
+        let cone = (0..w * h)
+            .map(|i| {
+                let (u, v) = ((i % w) as f64 + 0.5, (i / w) as f64 + 0.5);
+                let c = normalize(k.unproject([u, v]));
+                let angle = |q: [f64; 2]| {
+                    crate::geom::dot(c, normalize(k.unproject(q)))
+                        .min(1.0)
+                        .acos()
+                };
+                0.5 * (angle([u + 1.0, v]) + angle([u, v + 1.0]))
+            })
+            .collect();
         Renderer {
             intrinsics: k,
             mount,
+            filter_textures: true,
             rays,
+            cone,
             tiles_x: w.div_ceil(TILE),
             tiles_y: h.div_ceil(TILE),
         }
@@ -318,6 +343,7 @@ impl Renderer {
         let o = pose.pos;
         let rot = pose.rot;
         let tiles_x = self.tiles_x;
+        let smooth = self.filter_textures;
         out.rgb
             .par_chunks_mut(w)
             .zip(out.mask.par_chunks_mut(w))
@@ -346,13 +372,19 @@ impl Renderer {
                             let b = &world.boxes[i];
                             let mut n = [0.0; 3];
                             n[ax] = -d[ax].signum();
-                            (surface_albedo(world, b.material, x, ax), n, false)
+                            let spread = smooth.then(|| self.cone[v * w + u] * best);
+                            (
+                                surface_albedo(world, b.material, x, ax, d, spread),
+                                n,
+                                false,
+                            )
                         }
                         None => {
                             let mut n = [0.0; 3];
                             n[axis] = -d[axis].signum();
                             let m = world.room_materials[surface];
-                            (surface_albedo(world, m, x, axis), n, false)
+                            let spread = smooth.then(|| self.cone[v * w + u] * best);
+                            (surface_albedo(world, m, x, axis, d, spread), n, false)
                         }
                     };
                     if !is_person {
@@ -410,13 +442,34 @@ struct Hit {
     axis: usize,
 }
 
+/// The albedo of the face of normal `axis` at `x`, seen along the unit ray `d`: a point sample, or
+/// with `spread` (the width of the pixel's cone of rays where it meets the face, metres) averaged
+/// over the pixel's footprint on the face.
 #[inline]
-fn surface_albedo(world: &World, material: usize, x: V3, axis: usize) -> [f32; 3] {
+fn surface_albedo(
+    world: &World,
+    material: usize,
+    x: V3,
+    axis: usize,
+    d: V3,
+    spread: Option<f64>,
+) -> [f32; 3] {
     let m = &world.materials[material];
-    match axis {
-        2 => m.albedo_at(x[0], x[1]),
-        0 => m.albedo_at(x[1], x[2]),
-        _ => m.albedo_at(x[0], x[2]),
+    let (a, b) = match axis {
+        2 => (0, 1),
+        0 => (1, 2),
+        _ => (0, 2),
+    };
+    match spread {
+        None => m.albedo_at(x[a], x[b]),
+        Some(s) => {
+            // The cone's ellipse on the face spans s·√(1 + d_c² / d_n²) = s·√(d_n² + d_c²) / |d_n|
+            // along face axis c.
+            let dn = d[axis].abs().max(1e-3);
+            let k = s / dn;
+            let along = |c: usize| k * (dn * dn + d[c] * d[c]).sqrt();
+            m.albedo_filtered(x[a], x[b], along(a), along(b))
+        }
     }
 }
 
@@ -477,6 +530,69 @@ mod tests {
         assert!(covered > 1000, "{covered}");
         r.person_mask(&world, &pose, &[], &mut mask);
         assert!(mask.len() == 346 * 260 && mask.iter().all(|&m| m == 0));
+    }
+
+    #[test]
+    fn filtered_textures_come_near_the_pixel_area_average() {
+        // The truth for a pixel is the mean over its area: 4 × 4 rays per pixel, averaged. Point
+        // samples of the far floor's joints and noise stray from it; the footprint-filtered
+        // textures come nearer, and change as much as it does when the view turns a little.
+        let world = crate::scene::build(crate::scene::Background::Aisles, 4);
+        let k = crate::acquisition::SimConfig::quarter_resolution().intrinsics;
+        let fine = Intrinsics {
+            width: k.width * 4,
+            height: k.height * 4,
+            fx: k.fx * 4.0,
+            fy: k.fy * 4.0,
+            cx: k.cx * 4.0,
+            cy: k.cy * 4.0,
+        };
+        let (w, h) = (k.width as usize, k.height as usize);
+        let lum = |r: &Renderer, pose: &DronePose| {
+            let mut img = Image::new(1, 1);
+            r.render(&world, pose, &[], &mut img);
+            let mut l = Vec::new();
+            img.luminance_into(&mut l);
+            l
+        };
+        let area = |pose: &DronePose| {
+            let mut r = Renderer::new(fine, Mount::default());
+            r.filter_textures = false;
+            let l = lum(&r, pose);
+            let mut out = vec![0.0f32; w * h];
+            for (i, v) in l.iter().enumerate() {
+                out[(i / (4 * w) / 4) * w + (i % (4 * w)) / 4] += v / 16.0;
+            }
+            out
+        };
+        let mut point = Renderer::new(k, Mount::default());
+        point.filter_textures = false;
+        let filtered = Renderer::new(k, Mount::default());
+        let mean_abs = |a: &[f32], b: &[f32]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs() as f64)
+                .sum::<f64>()
+                / a.len() as f64
+        };
+        let pose = DroneTrajectory::steady([0.2, 0.1, 1.4], 0.0, 0.0).pose(0.0);
+        let truth = area(&pose);
+        let (p, f) = (lum(&point, &pose), lum(&filtered, &pose));
+        let (ep, ef) = (mean_abs(&p, &truth), mean_abs(&f, &truth));
+        assert!(
+            ef < 0.85 * ep,
+            "filtered {ef} vs point-sampled {ep} from the area average"
+        );
+        // A tenth of a pixel of yaw: how much the image changes, against how much the area
+        // averages change.
+        let turned = DroneTrajectory::steady([0.2, 0.1, 1.4], 0.1 / k.fx, 0.0).pose(0.0);
+        let truth_change = mean_abs(&truth, &area(&turned));
+        let change = |r: &Renderer| mean_abs(&lum(r, &pose), &lum(r, &turned));
+        let (cp, cf) = (change(&point), change(&filtered));
+        assert!(
+            (cf - truth_change).abs() < 0.5 * (cp - truth_change).abs(),
+            "change filtered {cf}, point-sampled {cp}, area averages {truth_change}"
+        );
     }
 
     #[test]
