@@ -343,31 +343,22 @@ mod tests {
 
     #[test]
     fn filtered_albedo_is_the_point_value_for_a_point_and_the_area_mean_for_a_wide_box() {
+        let material = |albedo, pattern, contrast, seed| Material {
+            albedo,
+            pattern,
+            contrast,
+            seed,
+        };
         let materials = [
-            Material {
-                albedo: [0.32, 0.31, 0.29],
-                pattern: Pattern::Tiles { size_m: 1.0 },
-                contrast: 0.45,
-                seed: 3,
-            },
-            Material {
-                albedo: [0.55, 0.56, 0.52],
-                pattern: Pattern::Panels { width_m: 1.2 },
-                contrast: 0.35,
-                seed: 4,
-            },
-            Material {
-                albedo: [0.5, 0.4, 0.3],
-                pattern: Pattern::Cardboard,
-                contrast: 0.5,
-                seed: 5,
-            },
-            Material {
-                albedo: [0.3, 0.5, 0.3],
-                pattern: Pattern::Noise { size_m: 0.3 },
-                contrast: 0.6,
-                seed: 6,
-            },
+            material([0.32, 0.31, 0.29], Pattern::Tiles { size_m: 1.0 }, 0.45, 3),
+            material(
+                [0.55, 0.56, 0.52],
+                Pattern::Panels { width_m: 1.2 },
+                0.35,
+                4,
+            ),
+            material([0.5, 0.4, 0.3], Pattern::Cardboard, 0.5, 5),
+            material([0.3, 0.5, 0.3], Pattern::Noise { size_m: 0.3 }, 0.6, 6),
         ];
         for m in &materials {
             for (u, v) in [(0.37, 1.21), (-2.6, 0.8), (5.004, 3.3)] {
