@@ -1,5 +1,6 @@
 //! Procedural surface textures (value noise, floor tiles, wall panels, cardboard) so that a moving
-//! camera sees edges everywhere, as the event camera needs.
+//! camera sees edges everywhere, as the event camera needs: at a point, and averaged over a pixel's
+//! footprint.
 
 use serde::{Deserialize, Serialize};
 
