@@ -150,8 +150,9 @@ fn stripe_cover(x: f64, width: f64, w: f64) -> f64 {
 /// The contrast left in value noise averaged over a box of `wu × wv` lattice cells, relative to
 /// the noise at a point: per axis (1 + (w / 1.25)²)^(−1/4), which falls as 1.12/√w once the box
 /// spans many cells (the mean of that many independent lattice values along the axis); the two axes
-/// multiply. The 1.25 is this noise's own: the spread of its box averages, measured, follows the
-/// form within 2 % from 0.25 to 8 cells (`octave_gain_is_the_spread_of_box_averaged_noise`).
+/// multiply. The 1.25 is this noise's own: measured, the spread of its box averages follows the
+/// form within 2 % from 0.25 to 8 cells along one axis
+/// (`octave_gain_is_the_spread_of_box_averaged_noise` holds it to 10 % over 400 boxes, 1-D and 2-D).
 #[inline]
 pub fn octave_gain(wu: f64, wv: f64) -> f64 {
     const K: f32 = 1.0 / (1.25 * 1.25);
