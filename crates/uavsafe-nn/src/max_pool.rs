@@ -19,10 +19,10 @@ use burn::backend::tensor::FloatTensor;
 use burn::backend::{Autodiff, Backend, Flex, backend_extension};
 use burn::nn::PaddingConfig2d;
 use burn::nn::pool::MaxPool2d;
-use burn::tensor::{DType, Device, Tensor, TensorData};
+use burn::tensor::{DType, Device, Tensor};
 use rayon::prelude::*;
 
-use crate::flex_tensor::values;
+use crate::flex_tensor::{tensor, values};
 
 /// Output length of a window of `k` at stride `s` over `l` values without padding; in ceil mode a
 /// last partial window counts unless it would start past the input (torch's rule). `None` when
@@ -271,22 +271,25 @@ fn pool_shape(x: &FlexTensor, k: usize, s: usize, ceil: bool) -> PoolShape {
     }
 }
 
-fn run(x: &FlexTensor, k: usize, s: usize, ceil: bool) -> (FlexTensor, Vec<u32>, PoolShape) {
+/// The pooled tensor of `x` by `pass` ([`forward`], or [`forward_values`] with nothing kept),
+/// with what the pass kept and the shape.
+fn run<R>(
+    x: &FlexTensor,
+    k: usize,
+    s: usize,
+    ceil: bool,
+    pass: impl FnOnce(&PoolShape, &[f32]) -> (Vec<f32>, R),
+) -> (FlexTensor, R, PoolShape) {
     let x = values(x);
     let d = x.layout().shape().to_vec();
     let p = pool_shape(&x, k, s, ceil);
-    let (out, arg) = forward(&p, x.storage::<f32>());
-    let out = FlexTensor::from_data(TensorData::new(out, [d[0], d[1], p.oh, p.ow]));
-    (out, arg, p)
+    let (out, kept) = pass(&p, x.storage::<f32>());
+    (tensor(out, [d[0], d[1], p.oh, p.ow]), kept, p)
 }
 
 impl MaxPoolBackend for Flex {
     fn max_pool_nopad(x: FlexTensor, k: usize, s: usize, ceil: bool) -> FlexTensor {
-        let x = values(&x);
-        let d = x.layout().shape().to_vec();
-        let p = pool_shape(&x, k, s, ceil);
-        let out = forward_values(&p, x.storage::<f32>());
-        FlexTensor::from_data(TensorData::new(out, [d[0], d[1], p.oh, p.ow]))
+        run(&x, k, s, ceil, |p, v| (forward_values(p, v), ())).0
     }
 }
 
@@ -307,7 +310,7 @@ impl Backward<Flex, 1> for MaxPoolNode {
         let (arg, p, dims) = ops.state;
         if let [Some(node)] = ops.parents {
             let dx = backward(&p, &arg, grad.storage::<f32>());
-            grads.register::<Flex>(node.id, FlexTensor::from_data(TensorData::new(dx, dims)));
+            grads.register::<Flex>(node.id, tensor(dx, dims));
         }
     }
 }
@@ -322,7 +325,7 @@ impl<C: CheckpointStrategy> MaxPoolBackend for Autodiff<Flex, C> {
         {
             OpsKind::Tracked(prep) => {
                 let d = primitive.layout().shape().to_vec();
-                let (out, arg, p) = run(&primitive, k, s, ceil);
+                let (out, arg, p) = run(&primitive, k, s, ceil, forward);
                 prep.finish((Arc::new(arg), p, [d[0], d[1], d[2], d[3]]), out)
             }
             OpsKind::UnTracked(prep) => prep.finish(Flex::max_pool_nopad(primitive, k, s, ceil)),

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use uavsafe_sensors::camera::{Intrinsics, Mount};
 
 use crate::drone::DronePose;
-use crate::geom::{V3, add, normalize, scale};
+use crate::geom::{V3, add, dot, normalize, scale};
 use crate::person::Capsule;
 use crate::world::World;
 
@@ -100,11 +100,7 @@ impl Renderer {
             .map(|i| {
                 let (u, v) = ((i % w) as f64 + 0.5, (i / w) as f64 + 0.5);
                 let c = normalize(k.unproject([u, v]));
-                let angle = |q: [f64; 2]| {
-                    crate::geom::dot(c, normalize(k.unproject(q)))
-                        .min(1.0)
-                        .acos()
-                };
+                let angle = |q: [f64; 2]| dot(c, normalize(k.unproject(q))).min(1.0).acos();
                 0.5 * (angle([u + 1.0, v]) + angle([u, v + 1.0]))
             })
             .collect();

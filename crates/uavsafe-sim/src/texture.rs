@@ -79,9 +79,7 @@ impl Material {
         let k = 1.0 - self.contrast + 2.0 * self.contrast * m;
         [self.albedo[0] * k, self.albedo[1] * k, self.albedo[2] * k]
     }
-}
 
-impl Material {
     /// Reflectance averaged over a pixel's footprint: the box of `wu × wv` metres around
     /// `(u, v)` (see [`Material::albedo_at`] for the coordinates). A pixel integrates the light over
     /// its area, so a pattern finer than the footprint shows as its mean, not as one of its values

@@ -2,8 +2,8 @@
 //! run, as a table and as JSON. Simulation against real time; AEDAT4 decoding against the `aedat`
 //! crate, dv-processing and PyPI `aedat`; eq. 8 event frames against tonic; the range–Doppler step
 //! against NumPy and OpenRadar; a training step against PyTorch; inference against onnxruntime and
-//! PyTorch; live detection through burn flex and tract against onnxruntime. A peer that is not installed is
-//! listed as skipped, with the reason.
+//! PyTorch; live detection through burn flex and tract against onnxruntime. A peer that is not
+//! installed is listed as skipped, with the reason.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
