@@ -62,10 +62,10 @@ pub struct SimConfig {
     pub max_render_hz: f64,
     /// Simulate DVS events (off: the APS frames are rendered alone, e.g. for calibration).
     pub dvs_enabled: bool,
-    /// Between renders of the whole image (at the frame's instants and as often as the camera's
-    /// own motion needs), render only the tiles the person covers when the person alone moves
-    /// faster (off: every render is whole; the images differ by the background's motion over less
-    /// than one of its steps, at most `max_step_px`).
+    /// Between renders of the whole image (at each exposure's begin and end, and as often as the
+    /// camera's own motion needs), render only the tiles the person covers when the person alone
+    /// moves faster (off: every render is whole; the images differ by the background's motion over
+    /// less than one of its steps, at most `max_step_px`).
     pub person_tiles_only: bool,
 }
 
@@ -346,6 +346,7 @@ pub fn run(
     let mut lum = Vec::with_capacity(w * h);
     let mut events: Vec<Event> = Vec::new();
     let mut imu_buf = Vec::new();
+    let mut label_mask = Vec::new();
 
     // `tiles`: `None` renders the whole image; `Some` only the flagged tiles, after flagging the
     // person's (the rest keeps the previous image).
@@ -392,9 +393,25 @@ pub fn run(
         let end = begin + cfg.aps.exposure_us;
         let mid = begin + cfg.aps.exposure_us / 2;
         let next_begin = ((k + 1) as f64 * frame_us).round() as i64;
-        let mut label = None;
-        // Advance through the required instants of this frame: begin, mid, end, then the gap.
-        for target in [begin, mid, end, next_begin.min(end_us.max(end))] {
+        // The label is the person visible at mid-exposure: geometry, not a render.
+        let mid_s = mid as f64 * 1e-6;
+        let mid_body = setup.walker.as_ref().map(|wk| wk.body(mid_s));
+        renderer.person_mask(
+            &world,
+            &setup.drone.pose(mid_s),
+            mid_body.as_ref().map_or(&[][..], |b| &b[..]),
+            &mut label_mask,
+        );
+        let vb = visible_box(&label_mask, w, h, MIN_VISIBLE_PIXELS);
+        let mut label = Some(FrameLabel {
+            t_us: begin,
+            frame: k,
+            present: vb.present,
+            bbox: vb.bbox,
+        });
+        // Advance through the required instants of this frame: begin and end of the exposure (the
+        // APS integrates between them), then the gap.
+        for target in [begin, end, next_begin.min(end_us.max(end))] {
             while t < target {
                 let step_us = |speed: f64| {
                     let step = cfg.max_step_px / speed.max(1e-9);
@@ -413,9 +430,9 @@ pub fn run(
                 };
                 let t_next = (t + dt.max(1)).min(target);
                 std::mem::swap(&mut prev, &mut cur);
-                // The whole image at the frame's instants and as often as the background moves
-                // a pixel; in between (the person moving faster) only the person's tiles, on the
-                // latest image. Lens effects and light changes need the whole image.
+                // The whole image at the exposure's begin and end and as often as the background
+                // moves a pixel; in between (the person moving faster) only the person's tiles, on
+                // the latest image. Lens effects and light changes need the whole image.
                 let light = light_factor(conditions, t_next as f64 * 1e-6);
                 let whole = !cfg.person_tiles_only
                     || t_next == target
@@ -453,15 +470,6 @@ pub fn run(
                     stats.aps_s += t0.elapsed().as_secs_f64();
                 }
                 t = t_next;
-            }
-            if target == mid {
-                let vb = visible_box(&cur.mask, w, h, MIN_VISIBLE_PIXELS);
-                label = Some(FrameLabel {
-                    t_us: begin,
-                    frame: k,
-                    present: vb.present,
-                    bbox: vb.bbox,
-                });
             }
             if target == end {
                 let t0 = Instant::now();
@@ -628,6 +636,25 @@ mod tests {
         .unwrap();
         assert_eq!(sink.labels, labels);
         assert!(frame_labels(&setup, &cfg, 0.0).is_err());
+    }
+
+    #[test]
+    fn a_still_view_is_rendered_at_the_exposure_edges_and_the_floor() {
+        // Nothing moves, so no motion asks for renders: the whole image at each exposure's begin
+        // and end (the APS integrates between them) and in the 23.3 ms gap at the 60 Hz floor,
+        // three a frame at 30 FPS, plus the first image. The label at mid-exposure is geometry.
+        let setup = Setup {
+            world: scene::build(Background::Wall, 4),
+            drone: DroneTrajectory::steady([0.0, 0.0, 1.5], 0.0, 0.0),
+            walker: Some(Walker::standing(Subject::get(1), 0.5, 4.0, 0.0)),
+            extra_targets: Vec::new(),
+        };
+        let cfg = SimConfig::quarter_resolution();
+        let mut sink = MemorySink::default();
+        let st = run("x", &setup, &cfg, &[], 1.0, 3, &mut sink, &mut |_| {}).unwrap();
+        assert_eq!(st.frames, 30);
+        assert_eq!(st.renders, 1 + 3 * 30, "{st:?}");
+        assert!(sink.labels.iter().all(|l| l.present));
     }
 
     #[test]

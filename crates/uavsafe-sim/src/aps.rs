@@ -92,13 +92,15 @@ impl ApsSensor {
         // Electrons per unit of linear intensity at this exposure (10 ms nominal).
         let gain = self.cfg.full_well_e / self.cfg.full_scale * exposure_s / 0.01;
         let to_dn = 255.0 / self.cfg.full_well_e;
+        let read_var = self.cfg.read_noise_e * self.cfg.read_noise_e;
         let mut pixels = vec![0u8; self.width * self.height * 3];
         for (px, a) in pixels.chunks_exact_mut(3).zip(&self.acc) {
             for (k, &ch) in [2usize, 1, 0].iter().enumerate() {
                 let e = (a[ch] as f64 * mean * gain).max(0.0);
+                // Shot noise (variance e) and read noise are independent normals, so their sum is
+                // one normal of the summed variance: one draw instead of two.
                 let n: f64 = StandardNormal.sample(&mut self.rng);
-                let r: f64 = StandardNormal.sample(&mut self.rng);
-                let v = e + e.sqrt() * n + self.cfg.read_noise_e * r;
+                let v = e + (e + read_var).sqrt() * n;
                 px[k] = (v * to_dn).round().clamp(0.0, 255.0) as u8;
             }
         }
