@@ -9,7 +9,7 @@
 
 use rayon::prelude::*;
 
-use crate::tile::{SharedOut, bias_gemm_rows, rows_per_tile, with_scratch};
+use crate::tile::{SharedOut, bias_gemm_rows, filled_by, rows_per_tile, with_scratch};
 
 /// Output columns one tile aims at (whole output rows, at least one).
 const TILE_COLUMNS: usize = 2048;
@@ -84,20 +84,19 @@ pub fn forward(shape: &ConvShape, x: &[f32], weight: &[f32], bias: &[f32], relu:
     let p = oh * ow;
     let rows_per_tile = rows_per_tile(oh, ow, TILE_COLUMNS);
     let tiles = oh.div_ceil(rows_per_tile);
-    let mut out = vec![0.0f32; n * o * p];
-    let dst = SharedOut::new(&mut out);
-    (0..n * tiles).into_par_iter().for_each(|item| {
+    // One tile: rows `oy0..oy0 + rows` of every channel of one sample.
+    let tile_job = |dst: SharedOut, item: usize| {
         let (sample, tile) = (item / tiles, item % tiles);
         let oy0 = tile * rows_per_tile;
         let rows = rows_per_tile.min(oh - oy0);
         let cols = rows * ow;
         let write = |rhs: *const f32, rhs_rs: usize| {
-            // SAFETY: `out` has n·o·p elements and outlives this loop. This tile writes rows
-            // `oy0..oy0 + rows` of every channel of `sample`: the elements
-            // `sample·o·p + ch·p + oy0·ow + j` for `ch < o`, `j < cols`, which lie inside `out`
-            // (oy0 + rows ≤ oh) and which no other tile writes. `rhs` holds `k` rows of `cols`
-            // values at stride `rhs_rs` (checked by the callers below); nothing read aliases
-            // `out`.
+            // SAFETY: `dst` points at the n·o·p outputs, alive for the loop. This tile writes
+            // rows `oy0..oy0 + rows` of every channel of `sample`: the elements
+            // `sample·o·p + ch·p + oy0·ow + j` for `ch < o`, `j < cols`, which lie inside the
+            // output (oy0 + rows ≤ oh) and which no other tile writes. `rhs` holds `k` rows of
+            // `cols` values at stride `rhs_rs` (checked by the callers below); nothing read
+            // aliases the output.
             unsafe {
                 bias_gemm_rows(
                     dst.get().add(sample * o * p + oy0 * ow),
@@ -125,8 +124,16 @@ pub fn forward(shape: &ConvShape, x: &[f32], weight: &[f32], bias: &[f32], relu:
                 write(col.as_ptr(), cols);
             });
         }
-    });
-    out
+    };
+    // SAFETY: the tiles cover every row of every channel of every sample, and each writes its
+    // rows whole (`bias_gemm_rows` sets them to the bias before it accumulates).
+    unsafe {
+        filled_by(n * o * p, |dst| {
+            (0..n * tiles)
+                .into_par_iter()
+                .for_each(|item| tile_job(dst, item))
+        })
+    }
 }
 
 /// The padded input of one channel split by stride phase: plane `(py, px)` holds the padded

@@ -13,7 +13,7 @@
 
 use rayon::prelude::*;
 
-use crate::tile::{SharedOut, bias_gemm_rows, rows_per_tile, with_scratch};
+use crate::tile::{SharedOut, bias_gemm_rows, filled_by, rows_per_tile, with_scratch};
 
 /// Sizes of one Fire call: batch, input channels, map height and width, and the squeeze and expand
 /// channel counts.
@@ -380,14 +380,12 @@ fn forward_one(shape: &FireShape, x: &[f32], w: &FireWeights) -> FireForward {
         let y0 = t * rows_per_tile;
         y0..(y0 + rows_per_tile).min(h)
     };
-    let mut squeezed = vec![0.0; s * p];
-    let sq = SharedOut::new(&mut squeezed);
-    (0..tiles).into_par_iter().for_each(|t| {
+    let squeeze_band = |sq: SharedOut, t: usize| {
         let rows = band(t);
         let (j0, cols) = (rows.start * width, rows.len() * width);
-        // SAFETY: `squeezed` (s·p values) and `x` (c·p) outlive the loop; this band writes
-        // columns `j0..j0 + cols` of every squeeze row, which no other band writes, and reads
-        // the same columns of `x`.
+        // SAFETY: `sq` points at the s·p squeeze values and `x` holds c·p, both alive for the
+        // loop; this band writes columns `j0..j0 + cols` of every squeeze row, which no other
+        // band writes, and reads the same columns of `x`.
         unsafe {
             bias_gemm_rows(
                 sq.get().add(j0),
@@ -401,18 +399,23 @@ fn forward_one(shape: &FireShape, x: &[f32], w: &FireWeights) -> FireForward {
                 true,
             )
         };
-    });
-    let mut out = vec![0.0; e * p];
-    let dst = SharedOut::new(&mut out);
+    };
+    // SAFETY: the bands cover every column, and each writes its columns of every row whole
+    // (`bias_gemm_rows` sets them to the bias before it accumulates).
+    let squeezed = unsafe {
+        filled_by(s * p, |sq| {
+            (0..tiles).into_par_iter().for_each(|t| squeeze_band(sq, t))
+        })
+    };
     let squeezed_ref = &squeezed;
-    (0..tiles).into_par_iter().for_each(|t| {
+    let expand_band = |dst: SharedOut, t: usize| {
         let rows = band(t);
         let (j0, cols) = (rows.start * width, rows.len() * width);
         with_scratch(s * 9 * cols, |col| {
             im2col3_rows(squeezed_ref, s, h, width, rows.clone(), col);
-            // SAFETY: `out` (e·p values) outlives the loop; this band writes columns
-            // `j0..j0 + cols` of every output row, which no other band writes. `squeezed` is
-            // only read now, and `col` is this thread's own.
+            // SAFETY: `dst` points at the e·p outputs, alive for the loop; this band writes
+            // columns `j0..j0 + cols` of every output row, which no other band writes.
+            // `squeezed` is only read now, and `col` is this thread's own.
             unsafe {
                 bias_gemm_rows(
                     dst.get().add(j0),
@@ -438,7 +441,14 @@ fn forward_one(shape: &FireShape, x: &[f32], w: &FireWeights) -> FireForward {
                 );
             }
         });
-    });
+    };
+    // SAFETY: the bands cover every column, and each writes its columns of both expands' rows
+    // whole (`bias_gemm_rows` sets them to the bias before it accumulates).
+    let out = unsafe {
+        filled_by(e * p, |dst| {
+            (0..tiles).into_par_iter().for_each(|t| expand_band(dst, t))
+        })
+    };
     FireForward { out, squeezed }
 }
 

@@ -22,14 +22,30 @@ unsafe impl Send for SharedOut {}
 unsafe impl Sync for SharedOut {}
 
 impl SharedOut {
-    pub(crate) fn new(out: &mut [f32]) -> Self {
-        SharedOut(out.as_mut_ptr())
-    }
-
     /// The pointer (a method, so that closures capture the `Send` wrapper, not its field).
     pub(crate) fn get(self) -> *mut f32 {
         self.0
     }
+}
+
+/// A vector of `len` values that `fill` writes, given a pointer to their storage: for outputs
+/// whose tiles write every element, which a zeroed allocation would clear only to overwrite (at
+/// full resolution some 18 MB a frame).
+///
+/// # Safety
+/// `fill` must write all `len` elements from the pointer before it returns; it must not read an
+/// element it has not written.
+pub(crate) unsafe fn filled_by(len: usize, fill: impl FnOnce(SharedOut)) -> Vec<f32> {
+    let mut v = Vec::with_capacity(len);
+    if cfg!(any(test, debug_assertions)) {
+        // NaN where nothing was written, so that the kernels' tests see a missed element.
+        v.resize(len, f32::NAN);
+    }
+    fill(SharedOut(v.as_mut_ptr()));
+    // SAFETY: the caller guarantees that `fill` initialised all `len` elements, within the
+    // capacity reserved above.
+    unsafe { v.set_len(len) };
+    v
 }
 
 thread_local! {
