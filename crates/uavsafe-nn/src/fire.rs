@@ -97,9 +97,23 @@ impl Fire {
 
     /// [`Fire::forward`] as burn's convolutions, ReLUs and a concatenation on every backend.
     pub fn forward_composed(&self, x: Tensor<4>) -> Tensor<4> {
+        self.forward_traced(x, "", &mut |_, _| {})
+    }
+
+    /// [`Fire::forward_composed`], showing `visit` each of its maps after its ReLU, named
+    /// `{name}.squeeze`, `{name}.expand1x1` and `{name}.expand3x3`.
+    pub fn forward_traced(
+        &self,
+        x: Tensor<4>,
+        name: &str,
+        visit: &mut dyn FnMut(&str, &Tensor<4>),
+    ) -> Tensor<4> {
         let s = relu(conv2d(&self.squeeze, x));
+        visit(&format!("{name}.squeeze"), &s);
         let a = relu(conv2d(&self.expand1x1, s.clone()));
+        visit(&format!("{name}.expand1x1"), &a);
         let b = relu(conv2d(&self.expand3x3, s));
+        visit(&format!("{name}.expand3x3"), &b);
         Tensor::cat(vec![a, b], 1)
     }
 

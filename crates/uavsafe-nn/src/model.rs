@@ -212,18 +212,37 @@ impl Model {
 
     /// Last feature map `[N, C, h, w]` for the 6-channel input `[N, 6, H, W]`.
     pub fn features(&self, input: Tensor<4>) -> Tensor<4> {
+        self.features_with(input, None)
+    }
+
+    /// [`Model::features`], showing `visit` every map of the backbone after its ReLU (see
+    /// [`SqueezeNet::forward_traced`]).
+    pub fn features_traced(
+        &self,
+        input: Tensor<4>,
+        visit: &mut dyn FnMut(&str, &Tensor<4>),
+    ) -> Tensor<4> {
+        self.features_with(input, Some(visit))
+    }
+
+    fn features_with(
+        &self,
+        input: Tensor<4>,
+        visit: Option<&mut dyn FnMut(&str, &Tensor<4>)>,
+    ) -> Tensor<4> {
         let (first, count) = self.config.variant.input_channels();
         let x = if count == INPUT_CHANNELS {
             input.clone()
         } else {
             input.clone().narrow(1, first, count)
         };
-        match &self.highway {
-            Some(h) => {
-                let taps = h.forward(input.narrow(1, 3, HIGHWAY_CHANNELS));
-                self.backbone.forward_fused(x, Some(&taps))
-            }
-            None => self.backbone.forward(x),
+        let taps = self
+            .highway
+            .as_ref()
+            .map(|h| h.forward(input.narrow(1, 3, HIGHWAY_CHANNELS)));
+        match visit {
+            Some(v) => self.backbone.forward_traced(x, taps.as_ref(), v),
+            None => self.backbone.forward_fused(x, taps.as_ref()),
         }
     }
 
@@ -261,6 +280,39 @@ mod tests {
             width: 80,
             ..ModelConfig::paper()
         }
+    }
+
+    #[test]
+    fn traced_features_are_the_features_and_show_every_layer_after_its_relu() {
+        let device = Device::flex();
+        let model = cfg(Variant::CrossFusion).init(3, &device).unwrap();
+        let x = Tensor::<4>::random(
+            [1, 6, 64, 80],
+            burn::tensor::Distribution::Uniform(0.0, 1.0),
+            &device,
+        );
+        let mut seen = Vec::new();
+        let traced = model.features_traced(x.clone(), &mut |name, t| {
+            let v: Vec<f32> = t.clone().into_data().try_to_vec().unwrap();
+            assert!(v.iter().all(|a| *a >= 0.0), "{name} has negative values");
+            seen.push((name.to_string(), t.dims()[1]));
+        });
+        let plain = model.features(x);
+        let (a, b): (Vec<f32>, Vec<f32>) = (
+            traced.into_data().try_to_vec().unwrap(),
+            plain.into_data().try_to_vec().unwrap(),
+        );
+        let err = a
+            .iter()
+            .zip(&b)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f32::max);
+        assert!(err < 1e-4, "traced and fused features differ by {err}");
+        // v1.1: the 64-channel stem, then Fire 2–9 with the squeeze widths of Iandola et al.
+        assert_eq!(seen.len(), 1 + 8 * 3);
+        assert_eq!(seen[0], ("conv1".to_string(), 64));
+        assert_eq!(seen[1], ("fire2.squeeze".to_string(), 16));
+        assert_eq!(seen[24], ("fire9.expand3x3".to_string(), 256));
     }
 
     #[test]

@@ -165,15 +165,44 @@ impl SqueezeNet {
     /// The backbone with the highway's maps `taps[level]` (each at that level's resolution,
     /// `extra` channels) concatenated at the entry of each level and to the final output.
     pub fn forward_fused(&self, x: Tensor<4>, taps: Option<&[Tensor<4>; LEVELS]>) -> Tensor<4> {
+        self.run(x, taps, None)
+    }
+
+    /// [`SqueezeNet::forward_fused`], showing `visit` every map after its ReLU: `conv1`, then
+    /// each Fire's squeeze and expands by their torchvision names (`fire2.squeeze`, …; see
+    /// [`Fire::forward_traced`]). For looking inside a trained network (dead channels, say);
+    /// the Fire modules run as burn's convolutions, whatever the device.
+    pub fn forward_traced(
+        &self,
+        x: Tensor<4>,
+        taps: Option<&[Tensor<4>; LEVELS]>,
+        visit: &mut dyn FnMut(&str, &Tensor<4>),
+    ) -> Tensor<4> {
+        self.run(x, taps, Some(visit))
+    }
+
+    fn run(
+        &self,
+        x: Tensor<4>,
+        taps: Option<&[Tensor<4>; LEVELS]>,
+        mut visit: Option<&mut dyn FnMut(&str, &Tensor<4>)>,
+    ) -> Tensor<4> {
         let mut x = crate::conv_op::conv2d(&self.conv1, x, true);
-        let mut fires = self.fires.iter();
+        if let Some(v) = visit.as_mut() {
+            v("conv1", &x);
+        }
+        let mut fires = self.fires.iter().enumerate();
         for level in 0..LEVELS {
             x = crate::max_pool::max_pool(&self.pool, x);
             if let Some(t) = taps {
                 x = Tensor::cat(vec![x, t[level].clone()], 1);
             }
-            for fire in fires.by_ref().take(self.stage_lens[level]) {
-                x = fire.forward(x);
+            for (i, fire) in fires.by_ref().take(self.stage_lens[level]) {
+                x = match visit.as_mut() {
+                    // torchvision counts the Fire modules from 2.
+                    Some(v) => fire.forward_traced(x, &format!("fire{}", i + 2), *v),
+                    None => fire.forward(x),
+                };
             }
         }
         if let Some(t) = taps {
