@@ -238,6 +238,10 @@ pub struct ExperimentPlan {
     /// the models, whose runs then train first.
     #[serde(default)]
     pub warm_start: bool,
+    /// Adam learning rate of the warm-started runs (`warm_start`); `None`: `learning_rate`. A
+    /// fine-tuned network takes a smaller step than one trained from random weights.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_start_learning_rate: Option<f64>,
     /// The validation score that picks each run's kept epochs (see `uavsafe_nn::Selection`).
     #[serde(default)]
     pub selection: Selection,
@@ -444,6 +448,13 @@ impl ExperimentPlan {
             ));
         }
         uavsafe_nn::TrainConfig::check_lr_warmup(self.lr_warmup)?;
+        if let Some(lr) = self.warm_start_learning_rate
+            && !(lr.is_finite() && lr > 0.0)
+        {
+            return Err(ExperimentError::Plan(format!(
+                "warm_start_learning_rate = {lr}: expected a positive learning rate"
+            )));
+        }
         let mut keys: Vec<&str> = self.sensor_sets.iter().map(|s| s.key()).collect();
         for c in &self.conditions {
             c.parse()?;
@@ -481,6 +492,12 @@ impl ExperimentPlan {
         }
         if self.warm_start {
             d.push("BlackIn, SAUL and early fusion start from the weights of the RGB-only model of the same seed and fold (the extra input channels at zero), not from random ones, so they train for its epochs and their own; the paper does not say how its models were initialised.".into());
+            if let Some(lr) = self.warm_start_learning_rate {
+                d.push(format!(
+                    "The warm-started models train at Adam learning rate {lr}, the others at {}.",
+                    self.learning_rate
+                ));
+            }
         }
         if self.selection == Selection::AllAndRgbFault && self.validation > 0 {
             d.push("The kept epoch of each phase is the one with the best mean of its validation score with every sensor and with the RGB camera failed (for the models that read RGB and another sensor; the others: with every sensor).".into());
@@ -775,6 +792,7 @@ impl ExperimentPlan {
             lr_schedule: LrSchedule::Cosine,
             lr_warmup: 0.05,
             warm_start: true,
+            warm_start_learning_rate: None,
             selection: Selection::AllSensors,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
@@ -816,6 +834,13 @@ impl ExperimentPlan {
     ///   on validation).
     /// - Adam lr 1e-3 (2e-3 trained worse on validation), input downscale 4
     ///   (6×65×86: 16× fewer pixels than the paper's 6×260×346).
+    /// - The warm-started models at lr 3e-4 (`warm_start_learning_rate`): at 1e-3 SAUL, which
+    ///   starts with the RGB channels zeroed on 70 % of its samples, lost a whole squeeze layer
+    ///   (fire5's 32 channels zero on every validation frame from its second epoch on) with seed
+    ///   0, so that nothing past it depended on the input and it ignored the camera. At 3e-4,
+    ///   the mean over the two seeds of the kept validation score (all sensors and RGB fault):
+    ///   SAUL 0.497 → 0.589, BlackIn 0.595 → 0.587, early fusion 0.619 → 0.603; over the three
+    ///   0.570 → 0.593.
     /// - 2 seeds, 5 models, 7 sensor combinations and the 3 test conditions of
     ///   [`TestCondition::standard`].
     pub fn quick() -> Self {
@@ -840,6 +865,7 @@ impl ExperimentPlan {
             lr_schedule: LrSchedule::Cosine,
             lr_warmup: 0.05,
             warm_start: true,
+            warm_start_learning_rate: Some(3e-4),
             selection: Selection::AllAndRgbFault,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
@@ -851,7 +877,9 @@ impl ExperimentPlan {
     /// table at 10 s per acquisition, the paper's 5 folds (each tests on one challenging fly
     /// acquisition and validates on three others), 3 seeds, the five models: 75 runs, each with
     /// the quick preset's recipe over more data (every 3rd frame of 26 acquisitions × 10 s
-    /// instead of every 4th of 24 × 8 s, 24 + 6 epochs). `--dry-run` prints its cost.
+    /// instead of every 4th of 24 × 8 s, 24 + 6 epochs, the warm-started models at lr 3e-4:
+    /// chosen on the quick preset's validation split, not on this one's). `--dry-run` prints its
+    /// cost.
     pub fn study() -> Self {
         ExperimentPlan {
             preset: "study".into(),
@@ -874,6 +902,7 @@ impl ExperimentPlan {
             lr_schedule: LrSchedule::Cosine,
             lr_warmup: 0.05,
             warm_start: true,
+            warm_start_learning_rate: Some(3e-4),
             selection: Selection::AllAndRgbFault,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
@@ -905,6 +934,7 @@ impl ExperimentPlan {
             lr_schedule: LrSchedule::Constant,
             lr_warmup: 0.0,
             warm_start: false,
+            warm_start_learning_rate: None,
             selection: Selection::AllSensors,
             models: ModelKind::ALL.to_vec(),
             sensor_sets: SensorSet::EVERY.to_vec(),
@@ -1090,6 +1120,25 @@ mod tests {
         p.validate().unwrap();
         p.lr_warmup = 1.5;
         assert!(p.validate().unwrap_err().to_string().contains("lr_warmup"));
+    }
+
+    #[test]
+    fn a_warm_start_learning_rate_must_be_positive_and_is_listed_as_a_deviation() {
+        let mut p = ExperimentPlan::quick();
+        for bad in [0.0, -1e-4, f64::NAN, f64::INFINITY] {
+            p.warm_start_learning_rate = Some(bad);
+            let err = p.validate().unwrap_err().to_string();
+            assert!(err.contains("warm_start_learning_rate"), "{err}");
+        }
+        p.warm_start_learning_rate = Some(2e-4);
+        p.validate().unwrap();
+        assert!(p.deviations().iter().any(|d| d.contains("0.0002")));
+        // Unset, it leaves a plan file as it was.
+        p.warm_start_learning_rate = None;
+        let text = toml::to_string(&p).unwrap();
+        assert!(!text.contains("warm_start_learning_rate"), "{text}");
+        let back: ExperimentPlan = toml::from_str(&text).unwrap();
+        assert_eq!(back, p);
     }
 
     #[test]

@@ -107,7 +107,10 @@ fn train_config(
         epochs_box: ctx.plan.epochs_box,
         epochs_presence: ctx.plan.epochs_presence,
         batch_size: ctx.plan.batch_size,
-        learning_rate: ctx.plan.learning_rate,
+        learning_rate: match (&run.warm_from, ctx.plan.warm_start_learning_rate) {
+            (Some(_), Some(lr)) => lr,
+            _ => ctx.plan.learning_rate,
+        },
         adam_epsilon: 1e-8,
         seed,
         curriculum: model.curriculum(),
