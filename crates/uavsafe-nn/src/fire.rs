@@ -11,6 +11,9 @@ use rand_chacha::ChaCha8Rng;
 use crate::gemm_conv::conv2d;
 use crate::init;
 
+/// What sees the maps of a traced forward pass: a layer's name and its output after the ReLU.
+pub type MapVisitor<'a> = dyn FnMut(&str, &Tensor<4>) + 'a;
+
 /// Channel counts of one Fire module, in torchvision's order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FireSpec {
@@ -106,7 +109,7 @@ impl Fire {
         &self,
         x: Tensor<4>,
         name: &str,
-        visit: &mut dyn FnMut(&str, &Tensor<4>),
+        visit: &mut MapVisitor<'_>,
     ) -> Tensor<4> {
         let s = relu(conv2d(&self.squeeze, x));
         visit(&format!("{name}.squeeze"), &s);

@@ -10,6 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{NnError, Result};
+use crate::fire::MapVisitor;
 use crate::heads::{HeadConfig, MlpHead};
 use crate::highway::{CrossFusionHighway, HIGHWAY_CHANNELS};
 use crate::squeezenet::{LEVELS, SqueezeNet, SqueezeNetVersion};
@@ -217,19 +218,11 @@ impl Model {
 
     /// [`Model::features`], showing `visit` every map of the backbone after its ReLU (see
     /// [`SqueezeNet::forward_traced`]).
-    pub fn features_traced(
-        &self,
-        input: Tensor<4>,
-        visit: &mut dyn FnMut(&str, &Tensor<4>),
-    ) -> Tensor<4> {
+    pub fn features_traced(&self, input: Tensor<4>, visit: &mut MapVisitor<'_>) -> Tensor<4> {
         self.features_with(input, Some(visit))
     }
 
-    fn features_with(
-        &self,
-        input: Tensor<4>,
-        visit: Option<&mut dyn FnMut(&str, &Tensor<4>)>,
-    ) -> Tensor<4> {
+    fn features_with(&self, input: Tensor<4>, visit: Option<&mut MapVisitor<'_>>) -> Tensor<4> {
         let (first, count) = self.config.variant.input_channels();
         let x = if count == INPUT_CHANNELS {
             input.clone()

@@ -9,7 +9,7 @@ use burn::tensor::{Device, Tensor};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::fire::{Fire, FireSpec, conv};
+use crate::fire::{Fire, FireSpec, MapVisitor, conv};
 
 /// Which SqueezeNet layout (Iandola et al. 2016; torchvision `squeezenet1_0` / `squeezenet1_1`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -176,7 +176,7 @@ impl SqueezeNet {
         &self,
         x: Tensor<4>,
         taps: Option<&[Tensor<4>; LEVELS]>,
-        visit: &mut dyn FnMut(&str, &Tensor<4>),
+        visit: &mut MapVisitor<'_>,
     ) -> Tensor<4> {
         self.run(x, taps, Some(visit))
     }
@@ -185,7 +185,7 @@ impl SqueezeNet {
         &self,
         x: Tensor<4>,
         taps: Option<&[Tensor<4>; LEVELS]>,
-        mut visit: Option<&mut dyn FnMut(&str, &Tensor<4>)>,
+        mut visit: Option<&mut MapVisitor<'_>>,
     ) -> Tensor<4> {
         let mut x = crate::conv_op::conv2d(&self.conv1, x, true);
         if let Some(v) = visit.as_mut() {
