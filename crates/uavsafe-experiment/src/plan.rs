@@ -469,6 +469,15 @@ impl ExperimentPlan {
         Ok(())
     }
 
+    /// The Adam learning rate of a run: `warm_start_learning_rate` for one that starts from the
+    /// RGB-only model, where set, else `learning_rate`.
+    pub fn learning_rate_for(&self, warm_started: bool) -> f64 {
+        match self.warm_start_learning_rate {
+            Some(lr) if warm_started => lr,
+            _ => self.learning_rate,
+        }
+    }
+
     /// Where this plan departs from the paper's protocol (300 + 40 epochs, Adam lr 5e-5,
     /// batch 32, full resolution, 5 folds over the 30 acquisitions of 20 s or more), one line each.
     pub fn deviations(&self) -> Vec<String> {
@@ -1133,8 +1142,11 @@ mod tests {
         p.warm_start_learning_rate = Some(2e-4);
         p.validate().unwrap();
         assert!(p.deviations().iter().any(|d| d.contains("0.0002")));
-        // Unset, it leaves a plan file as it was.
+        assert_eq!(p.learning_rate_for(true), 2e-4);
+        assert_eq!(p.learning_rate_for(false), p.learning_rate);
+        // Unset, it leaves a plan file as it was and every run at `learning_rate`.
         p.warm_start_learning_rate = None;
+        assert_eq!(p.learning_rate_for(true), p.learning_rate);
         let text = toml::to_string(&p).unwrap();
         assert!(!text.contains("warm_start_learning_rate"), "{text}");
         let back: ExperimentPlan = toml::from_str(&text).unwrap();

@@ -389,29 +389,15 @@ pub fn run(
         dvs.step(0, &lum, &mut events);
     }
     for k in 0..n_frames {
-        let begin = (k as f64 * frame_us).round() as i64;
+        let begin = frame_begin_us(k, frame_us);
         let end = begin + cfg.aps.exposure_us;
-        let mid = begin + cfg.aps.exposure_us / 2;
-        let next_begin = ((k + 1) as f64 * frame_us).round() as i64;
-        // The label is the person visible at mid-exposure: geometry, not a render.
-        let mid_s = mid as f64 * 1e-6;
-        let mid_body = setup.walker.as_ref().map(|wk| wk.body(mid_s));
-        renderer.person_mask(
-            &world,
-            &setup.drone.pose(mid_s),
-            mid_body.as_ref().map_or(&[][..], |b| &b[..]),
-            &mut label_mask,
-        );
-        let vb = visible_box(&label_mask, w, h, MIN_VISIBLE_PIXELS);
-        let mut label = Some(FrameLabel {
-            t_us: begin,
-            frame: k,
-            present: vb.present,
-            bbox: vb.bbox,
-        });
+        let next_begin = frame_begin_us(k + 1, frame_us);
+        let label = frame_label(&renderer, &world, setup, cfg, k, &mut label_mask);
         // Advance through the required instants of this frame: begin and end of the exposure (the
-        // APS integrates between them), then the gap.
-        for target in [begin, end, next_begin.min(end_us.max(end))] {
+        // APS integrates between them; the frame is finished at its end), then the gap, which
+        // is empty when the recording ends inside the exposure.
+        let gap_end = next_begin.min(end_us).max(end);
+        for (target, finish) in [(begin, false), (end, true), (gap_end, false)] {
             while t < target {
                 let step_us = |speed: f64| {
                     let step = cfg.max_step_px / speed.max(1e-9);
@@ -471,7 +457,7 @@ pub fn run(
                 }
                 t = t_next;
             }
-            if target == end {
+            if finish {
                 let t0 = Instant::now();
                 let frame = aps.finish(begin, end, conditions);
                 stats.aps_s += t0.elapsed().as_secs_f64();
@@ -485,10 +471,8 @@ pub fn run(
                 stats.events_on += out.iter().filter(|e| e.on).count();
                 sink.frame(&frame)?;
                 stats.frames += 1;
-                if let Some(l) = label.take() {
-                    stats.frames_present += l.present as usize;
-                    sink.label(&l)?;
-                }
+                stats.frames_present += label.present as usize;
+                sink.label(&label)?;
             }
         }
         let horizon = next_begin.min(end_us);
@@ -574,33 +558,43 @@ pub fn frame_labels(
         return Err(SimError::option("aps.fps", cfg.aps.fps, "a positive rate"));
     }
     let renderer = Renderer::new(cfg.intrinsics, cfg.mount);
-    let (w, h) = renderer.size();
-    // The frame timing of `run`.
+    // The frame count of `run`.
     let end_us = (duration_s * 1e6).round() as i64;
-    let frame_us = 1e6 / cfg.aps.fps;
-    let n_frames = ((end_us as f64) / frame_us).ceil() as u32;
+    let n_frames = ((end_us as f64) / (1e6 / cfg.aps.fps)).ceil() as u32;
     let mut mask = Vec::new();
     Ok((0..n_frames)
-        .map(|k| {
-            let begin = (k as f64 * frame_us).round() as i64;
-            let t_s = (begin + cfg.aps.exposure_us / 2) as f64 * 1e-6;
-            let body = setup.walker.as_ref().map(|wk| wk.body(t_s));
-            let pose = setup.drone.pose(t_s);
-            renderer.person_mask(
-                &setup.world,
-                &pose,
-                body.as_ref().map_or(&[][..], |b| &b[..]),
-                &mut mask,
-            );
-            let vb = visible_box(&mask, w, h, MIN_VISIBLE_PIXELS);
-            FrameLabel {
-                t_us: begin,
-                frame: k,
-                present: vb.present,
-                bbox: vb.bbox,
-            }
-        })
+        .map(|k| frame_label(&renderer, &setup.world, setup, cfg, k, &mut mask))
         .collect())
+}
+
+/// When frame `k` begins, µs, at `frame_us` per frame.
+fn frame_begin_us(k: u32, frame_us: f64) -> i64 {
+    (k as f64 * frame_us).round() as i64
+}
+
+/// The label of frame `k`: the person visible at mid-exposure (50 visible pixels or more =
+/// present), from the geometry alone ([`Renderer::person_mask`] into `mask`), not a render.
+fn frame_label(
+    renderer: &Renderer,
+    world: &World,
+    setup: &Setup,
+    cfg: &SimConfig,
+    k: u32,
+    mask: &mut Vec<u8>,
+) -> FrameLabel {
+    let begin = frame_begin_us(k, 1e6 / cfg.aps.fps);
+    let t_s = (begin + cfg.aps.exposure_us / 2) as f64 * 1e-6;
+    let body = setup.walker.as_ref().map(|wk| wk.body(t_s));
+    let person = body.as_ref().map_or(&[][..], |b| &b[..]);
+    renderer.person_mask(world, &setup.drone.pose(t_s), person, mask);
+    let (w, h) = renderer.size();
+    let vb = visible_box(mask, w, h, MIN_VISIBLE_PIXELS);
+    FrameLabel {
+        t_us: begin,
+        frame: k,
+        present: vb.present,
+        bbox: vb.bbox,
+    }
 }
 
 #[cfg(test)]
@@ -636,6 +630,25 @@ mod tests {
         .unwrap();
         assert_eq!(sink.labels, labels);
         assert!(frame_labels(&setup, &cfg, 0.0).is_err());
+    }
+
+    #[test]
+    fn a_recording_that_ends_inside_an_exposure_writes_its_last_frame_once() {
+        // 0.97 s at 30 FPS: the 30th frame's 10 ms exposure (966.7–976.7 ms) runs past the end.
+        let setup = Setup {
+            world: scene::build(Background::Wall, 4),
+            drone: DroneTrajectory::steady([0.0, 0.0, 1.5], 0.0, 0.0),
+            walker: Some(Walker::standing(Subject::get(1), 0.5, 4.0, 0.0)),
+            extra_targets: Vec::new(),
+        };
+        let cfg = SimConfig::quarter_resolution();
+        let mut sink = MemorySink::default();
+        let st = run("x", &setup, &cfg, &[], 0.97, 3, &mut sink, &mut |_| {}).unwrap();
+        assert_eq!(st.frames, 30, "{st:?}");
+        assert_eq!(sink.frames.len(), 30);
+        assert_eq!(sink.labels.len(), 30);
+        let t: Vec<i64> = sink.frames.iter().map(|f| f.t_us).collect();
+        assert!(t.windows(2).all(|p| p[0] < p[1]), "{t:?}");
     }
 
     #[test]

@@ -107,10 +107,7 @@ fn train_config(
         epochs_box: ctx.plan.epochs_box,
         epochs_presence: ctx.plan.epochs_presence,
         batch_size: ctx.plan.batch_size,
-        learning_rate: match (&run.warm_from, ctx.plan.warm_start_learning_rate) {
-            (Some(_), Some(lr)) => lr,
-            _ => ctx.plan.learning_rate,
-        },
+        learning_rate: ctx.plan.learning_rate_for(run.warm_from.is_some()),
         adam_epsilon: 1e-8,
         seed,
         curriculum: model.curriculum(),
