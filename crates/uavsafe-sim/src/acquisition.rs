@@ -632,15 +632,20 @@ mod tests {
         assert!(frame_labels(&setup, &cfg, 0.0).is_err());
     }
 
-    #[test]
-    fn a_recording_that_ends_inside_an_exposure_writes_its_last_frame_once() {
-        // 0.97 s at 30 FPS: the 30th frame's 10 ms exposure (966.7–976.7 ms) runs past the end.
-        let setup = Setup {
+    /// A hovering drone facing a wall and a person standing 4 m ahead: nothing moves.
+    fn still_view() -> Setup {
+        Setup {
             world: scene::build(Background::Wall, 4),
             drone: DroneTrajectory::steady([0.0, 0.0, 1.5], 0.0, 0.0),
             walker: Some(Walker::standing(Subject::get(1), 0.5, 4.0, 0.0)),
             extra_targets: Vec::new(),
-        };
+        }
+    }
+
+    #[test]
+    fn a_recording_that_ends_inside_an_exposure_writes_its_last_frame_once() {
+        // 0.97 s at 30 FPS: the 30th frame's 10 ms exposure (966.7–976.7 ms) runs past the end.
+        let setup = still_view();
         let cfg = SimConfig::quarter_resolution();
         let mut sink = MemorySink::default();
         let st = run("x", &setup, &cfg, &[], 0.97, 3, &mut sink, &mut |_| {}).unwrap();
@@ -656,12 +661,7 @@ mod tests {
         // Nothing moves, so no motion asks for renders: the whole image at each exposure's begin
         // and end (the APS integrates between them) and in the 23.3 ms gap at the 60 Hz floor,
         // three a frame at 30 FPS, plus the first image. The label at mid-exposure is geometry.
-        let setup = Setup {
-            world: scene::build(Background::Wall, 4),
-            drone: DroneTrajectory::steady([0.0, 0.0, 1.5], 0.0, 0.0),
-            walker: Some(Walker::standing(Subject::get(1), 0.5, 4.0, 0.0)),
-            extra_targets: Vec::new(),
-        };
+        let setup = still_view();
         let cfg = SimConfig::quarter_resolution();
         let mut sink = MemorySink::default();
         let st = run("x", &setup, &cfg, &[], 1.0, 3, &mut sink, &mut |_| {}).unwrap();
