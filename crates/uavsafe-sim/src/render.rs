@@ -6,7 +6,9 @@
 //! sorted by nearest camera depth, so a pixel tests only the few primitives that can cover it and
 //! stops as soon as the nearest remaining one lies behind its current hit; rows run in parallel.
 //! Textures are averaged over each pixel's footprint on the surface (its cone of rays), as a
-//! pixel integrates light over its area.
+//! pixel integrates light over its area. The work runs in lanes the compiler vectorises (AVX2
+//! where the CPU has it, with the same values on every CPU): the rays of a tile's row are tested
+//! against each box together, and a row's textures and lights are shaded material by material.
 
 use rayon::prelude::*;
 use uavsafe_sensors::camera::{Intrinsics, Mount};
@@ -14,7 +16,7 @@ use uavsafe_sensors::camera::{Intrinsics, Mount};
 use crate::drone::DronePose;
 use crate::geom::{V3, add, dot, normalize, scale};
 use crate::person::Capsule;
-use crate::world::World;
+use crate::world::{Lighting, World};
 
 const TILE: usize = 16;
 const NEAR: f64 = 0.05;
@@ -250,50 +252,28 @@ impl Renderer {
         lists
     }
 
-    /// The nearest surface along the ray `o + t d` (`inv = 1 / d`) among the hall and the tile's
-    /// primitives `list`: distance, the primitive hit (with the box face's axis) if any, and the hall
-    /// surface and axis where the ray leaves the hall. (Always inlined: it is the renderer's inner
-    /// loop, and a call per pixel costs some 7 % of a render.)
-    #[inline(always)]
-    fn nearest(
+    /// The nearest surface along each ray of a span of up to [`TILE`] pixels of one row in one
+    /// tile (`rays`, body frame), among the hall and the tile's primitives `list`. The boxes are
+    /// tested against all the span's rays at once, branch-free, so that the compiler vectorises
+    /// the lanes; the walk through `list` (nearest camera depth first) stops at the first
+    /// primitive behind every ray's current hit, since no point of it can come nearer (a ray's
+    /// distance is at least the camera depth it reaches).
+    fn trace_span(
         world: &World,
         person: &[Capsule],
         list: &[(f64, Prim)],
-        o: V3,
-        d: V3,
-        inv: V3,
-    ) -> Hit {
-        let (mut best, surface, axis) = world.exit_room(o, inv);
-        let mut hit: Option<(Prim, usize)> = None;
-        for &(z, p) in list {
-            if z > best {
-                break;
-            }
-            match p {
-                Prim::Box(i) => {
-                    if let Some((t, ax)) = world.boxes[i].aabb.hit(o, inv, 1e-4, best) {
-                        best = t;
-                        hit = Some((p, ax));
-                    }
-                }
-                Prim::Person(i) => {
-                    if let Some(t) = person[i].hit(o, d)
-                        && t < best
-                    {
-                        best = t;
-                        hit = Some((p, 0));
-                    }
-                }
+        pose: &DronePose,
+        rays: &[V3],
+    ) -> Span {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above); the function is otherwise safe.
+                return unsafe { trace_span_avx2(world, person, list, pose, rays) };
             }
         }
-        Hit {
-            t: best,
-            prim: hit,
-            surface,
-            axis,
-        }
+        trace_span_generic(world, person, list, pose, rays)
     }
-
     /// Renders `world` and the `person` capsules seen from `pose` into `out` (resized as needed).
     pub fn render(&self, world: &World, pose: &DronePose, person: &[Capsule], out: &mut Image) {
         let (w, h) = self.size();
@@ -323,7 +303,9 @@ impl Renderer {
     }
 
     /// Renders the pixels of the flagged tiles (all without `filter`) and returns the smallest
-    /// background depth among them.
+    /// background depth among them. Row by row, in passes: what each pixel's ray hits (scalar, f64),
+    /// then the textures of each material and the lights over the whole row at once (f32 lanes
+    /// that the compiler vectorises, see [`crate::texture::Material::shade_into`]).
     fn render_impl(
         &self,
         world: &World,
@@ -336,65 +318,91 @@ impl Renderer {
         let lists = self.tile_lists(world, pose, person);
         // Only lights near the drone matter (inverse-square fall-off).
         let lit = world.lighting_near(pose.pos, 6);
-        let o = pose.pos;
-        let rot = pose.rot;
-        let tiles_x = self.tiles_x;
-        let smooth = self.filter_textures;
         out.rgb
             .par_chunks_mut(w)
             .zip(out.mask.par_chunks_mut(w))
             .enumerate()
-            .map(|(v, (rgb_row, mask_row))| {
-                let mut row_min = f64::INFINITY;
-                let row_tiles = (v / TILE) * tiles_x;
-                for u in 0..w {
-                    if let Some(f) = filter
-                        && !f[row_tiles + u / TILE]
-                    {
-                        continue;
-                    }
-                    let d = rot.mul_vec(self.rays[v * w + u]);
-                    let inv = [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]];
-                    let Hit {
-                        t: best,
-                        prim: hit,
-                        surface,
-                        axis,
-                    } = Self::nearest(world, person, &lists[row_tiles + u / TILE], o, d, inv);
-                    let x = add(o, scale(d, best));
-                    let (albedo, n, is_person) = match hit {
-                        Some((Prim::Person(i), _)) => (person[i].colour, person[i].normal(x), true),
-                        Some((Prim::Box(i), ax)) => {
-                            let b = &world.boxes[i];
-                            let mut n = [0.0; 3];
-                            n[ax] = -d[ax].signum();
-                            let spread = smooth.then(|| self.cone[v * w + u] * best);
-                            (
-                                surface_albedo(world, b.material, x, ax, d, spread),
-                                n,
-                                false,
-                            )
-                        }
-                        None => {
-                            let mut n = [0.0; 3];
-                            n[axis] = -d[axis].signum();
-                            let m = world.room_materials[surface];
-                            let spread = smooth.then(|| self.cone[v * w + u] * best);
-                            (surface_albedo(world, m, x, axis, d, spread), n, false)
-                        }
-                    };
-                    if !is_person {
-                        row_min = row_min.min(best);
-                    }
-                    let e = lit.irradiance(x, n);
-                    rgb_row[u] = [albedo[0] * e, albedo[1] * e, albedo[2] * e];
-                    mask_row[u] = is_person as u8;
+            .map_init(RowPoints::default, |pts, (v, (rgb_row, mask_row))| {
+                pts.clear(w);
+                let row_min = self.trace_row(world, pose, person, &lists, filter, v, pts);
+                pts.shade(world, &lit);
+                for (i, &u) in pts.col[..pts.len].iter().enumerate() {
+                    let (c, k, e) = (pts.base[i], pts.k[i], pts.e[i]);
+                    rgb_row[u as usize] = [c[0] * k * e, c[1] * k * e, c[2] * k * e];
+                    mask_row[u as usize] = (pts.what[i] == PERSON) as u8;
                 }
                 row_min
             })
             .reduce(|| f64::INFINITY, f64::min)
     }
 
+    /// The surface each flagged pixel of row `v` sees, into `pts`; returns the smallest background
+    /// depth among them.
+    #[allow(clippy::too_many_arguments)]
+    fn trace_row(
+        &self,
+        world: &World,
+        pose: &DronePose,
+        person: &[Capsule],
+        lists: &[Vec<(f64, Prim)>],
+        filter: Option<&[bool]>,
+        v: usize,
+        pts: &mut RowPoints,
+    ) -> f64 {
+        let w = self.size().0;
+        let o = pose.pos;
+        let row_tiles = (v / TILE) * self.tiles_x;
+        let mut row_min = f64::INFINITY;
+        for tx in 0..self.tiles_x {
+            if let Some(f) = filter
+                && !f[row_tiles + tx]
+            {
+                continue;
+            }
+            let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
+            let span = Self::trace_span(
+                world,
+                person,
+                &lists[row_tiles + tx],
+                pose,
+                &self.rays[v * w + u0..v * w + u1],
+            );
+            for (l, u) in (u0..u1).enumerate() {
+                let d = [span.d[0][l], span.d[1][l], span.d[2][l]];
+                let best = span.t[l];
+                let x = add(o, scale(d, best));
+                let (what, axis) = match span.hit(l) {
+                    Surface::Person(i) => {
+                        let n = person[i].normal(x);
+                        pts.push(u, PERSON, person[i].colour, x, n, [0.0; 6]);
+                        continue;
+                    }
+                    Surface::Box(i, axis) => (world.boxes[i].material, axis),
+                    Surface::Room(surface, axis) => (world.room_materials[surface], axis),
+                };
+                row_min = row_min.min(best);
+                let mut n = [0.0; 3];
+                n[axis] = -d[axis].signum();
+                // The face's coordinates, and what the pixel's footprint on it needs
+                // ([`RowPoints::footprints`]): the width of its cone of rays where it meets the
+                // face, and the ray's components along the normal and the face's axes.
+                let (a, b) = match axis {
+                    2 => (0, 1),
+                    0 => (1, 2),
+                    _ => (0, 2),
+                };
+                let spread = if self.filter_textures {
+                    self.cone[v * w + u] * best
+                } else {
+                    0.0
+                };
+                let albedo = world.materials[what].albedo;
+                let tex = [x[a], x[b], spread, d[axis], d[a], d[b]];
+                pts.push(u, what as u32, albedo, x, n, tex);
+            }
+        }
+        row_min
+    }
     /// The person mask that [`Renderer::render`] would give (1 where the person is the nearest
     /// surface), without shading and only on the tiles the person's capsules can cover: the labels'
     /// ground truth at a small fraction of a render's cost. `mask` is resized to width × height.
@@ -412,59 +420,370 @@ impl Renderer {
             return;
         }
         let lists = self.tile_lists(world, pose, person);
-        let o = pose.pos;
         for (ti, list) in lists.iter().enumerate() {
             if !list.iter().any(|(_, p)| matches!(p, Prim::Person(_))) {
                 continue;
             }
             let (tx, ty) = (ti % self.tiles_x, ti / self.tiles_x);
+            let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
             for v in ty * TILE..((ty + 1) * TILE).min(h) {
-                for u in tx * TILE..((tx + 1) * TILE).min(w) {
-                    let d = pose.rot.mul_vec(self.rays[v * w + u]);
-                    let inv = [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]];
-                    let hit = Self::nearest(world, person, list, o, d, inv);
-                    mask[v * w + u] = matches!(hit.prim, Some((Prim::Person(_), _))) as u8;
+                let rays = &self.rays[v * w + u0..v * w + u1];
+                let span = Self::trace_span(world, person, list, pose, rays);
+                for (l, m) in mask[v * w + u0..v * w + u1].iter_mut().enumerate() {
+                    *m = matches!(span.hit(l), Surface::Person(_)) as u8;
                 }
             }
         }
     }
 }
 
-/// What a pixel's ray hits first.
-struct Hit {
-    t: f64,
-    prim: Option<(Prim, usize)>,
-    surface: usize,
-    axis: usize,
+/// [`trace_span_generic`] compiled for AVX2: wider vectors only (no FMA contraction in Rust), so
+/// the hits are bit-identical.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn trace_span_avx2(
+    world: &World,
+    person: &[Capsule],
+    list: &[(f64, Prim)],
+    pose: &DronePose,
+    rays: &[V3],
+) -> Span {
+    trace_span_generic(world, person, list, pose, rays)
 }
 
-/// The albedo of the face of normal `axis` at `x`, seen along the unit ray `d`: a point sample, or
-/// with `spread` (the width of the pixel's cone of rays where it meets the face, metres) averaged
-/// over the pixel's footprint on the face.
-#[inline]
-fn surface_albedo(
+/// See [`Renderer::trace_span`].
+#[inline(always)]
+fn trace_span_generic(
     world: &World,
-    material: usize,
-    x: V3,
-    axis: usize,
-    d: V3,
-    spread: Option<f64>,
-) -> [f32; 3] {
-    let m = &world.materials[material];
-    let (a, b) = match axis {
-        2 => (0, 1),
-        0 => (1, 2),
-        _ => (0, 2),
-    };
-    match spread {
-        None => m.albedo_at(x[a], x[b]),
-        Some(s) => {
-            // The cone's ellipse on the face spans s·√(1 + d_c² / d_n²) = s·√(d_n² + d_c²) / |d_n|
-            // along face axis c.
-            let dn = d[axis].abs().max(1e-3);
-            let k = s / dn;
-            let along = |c: usize| k * (dn * dn + d[c] * d[c]).sqrt();
-            m.albedo_filtered(x[a], x[b], along(a), along(b))
+    person: &[Capsule],
+    list: &[(f64, Prim)],
+    pose: &DronePose,
+    rays: &[V3],
+) -> Span {
+    let o = pose.pos;
+    let mut s = Span::leaving_room(world, pose, rays);
+    let mut far = s.farthest();
+    for &(z, p) in list {
+        if z > far {
+            break;
+        }
+        match p {
+            Prim::Box(i) => {
+                s.hit_box(&world.boxes[i].aabb, o, Span::prim(i, false));
+                far = s.farthest();
+            }
+            Prim::Person(i) => {
+                for l in 0..rays.len() {
+                    let d = [s.d[0][l], s.d[1][l], s.d[2][l]];
+                    if let Some(t) = person[i].hit(o, d)
+                        && t < s.t[l]
+                    {
+                        s.t[l] = t;
+                        s.code[l] = Span::prim(i, true);
+                    }
+                }
+                far = s.farthest();
+            }
+        }
+    }
+    s
+}
+
+/// The rays of a span of one row in one tile ([`Renderer::trace_span`]), lane by lane: their
+/// directions, and the distance to and the code of the nearest surface found so far.
+#[derive(Default)]
+struct Span {
+    d: [[f64; TILE]; 3],
+    inv: [[f64; TILE]; 3],
+    t: [f64; TILE],
+    /// [`Span::room`] or [`Span::prim`].
+    code: [u64; TILE],
+}
+
+/// What a ray of a [`Span`] hits first.
+enum Surface {
+    /// The hall's surface (0 floor, 1 ceiling, 2 wall) and the axis of its normal.
+    Room(usize, usize),
+    /// A box of [`World::boxes`] and the axis of the face's normal.
+    Box(usize, usize),
+    /// A capsule of the person.
+    Person(usize),
+}
+
+impl Span {
+    /// The code of the hall's `surface`, its normal along `axis`.
+    fn room(surface: usize, axis: usize) -> u64 {
+        ((surface as u64) << 2) | axis as u64
+    }
+
+    /// The code of box or capsule `i`; a box's face axis goes in the low two bits.
+    fn prim(i: usize, person: bool) -> u64 {
+        (1 << 63) | ((person as u64) << 62) | ((i as u64) << 2)
+    }
+
+    fn hit(&self, lane: usize) -> Surface {
+        let c = self.code[lane];
+        let (i, axis) = (((c & !(3 << 62)) >> 2) as usize, (c & 3) as usize);
+        match (c >> 62) & 3 {
+            0 | 1 => Surface::Room(i, axis),
+            2 => Surface::Box(i, axis),
+            _ => Surface::Person(i),
+        }
+    }
+
+    /// The largest distance of the lanes' current hits.
+    #[inline(always)]
+    fn farthest(&self) -> f64 {
+        self.t.iter().fold(0.0, |m, &t| if t > m { t } else { m })
+    }
+
+    /// The span's rays (`rays` in the body frame turned by `pose`; lanes past the span repeat its
+    /// last ray, so that every lane holds a real one) and where each leaves the hall, as
+    /// [`World::exit_room`] gives it.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // lanes index several arrays alike
+    fn leaving_room(world: &World, pose: &DronePose, rays: &[V3]) -> Span {
+        let mut s = Span::default();
+        for l in 0..TILE {
+            let d = pose.rot.mul_vec(rays[l.min(rays.len() - 1)]);
+            for c in 0..3 {
+                s.d[c][l] = d[c];
+            }
+        }
+        let (o, room) = (pose.pos, &world.room);
+        let mut exit = [[0.0; TILE]; 3];
+        for c in 0..3 {
+            let (lo, hi) = (room.min[c] - o[c], room.max[c] - o[c]);
+            for l in 0..TILE {
+                let inv = 1.0 / s.d[c][l];
+                s.inv[c][l] = inv;
+                exit[c][l] = if inv > 0.0 { hi * inv } else { lo * inv };
+            }
+        }
+        for l in 0..TILE {
+            let (x, y, z) = (exit[0][l], exit[1][l], exit[2][l]);
+            // The first axis of the nearest exit; walls are surface 2, the floor 0 (looking
+            // down) and the ceiling 1.
+            let (t, code) = if (x <= y) & (x <= z) {
+                (x, Span::room(2, 0))
+            } else if y <= z {
+                (y, Span::room(2, 1))
+            } else {
+                let floor = s.d[2][l] < 0.0;
+                (z, Span::room(if floor { 0 } else { 1 }, 2))
+            };
+            s.t[l] = t;
+            s.code[l] = code;
+        }
+        s
+    }
+
+    /// The slab test of box `b` against every lane (see [`crate::world::Aabb::hit`]): a ray
+    /// enters where it has crossed the last of the three slabs' near planes, in front of its
+    /// origin (the origin is outside) and before it leaves any slab or reaches its current hit;
+    /// the face is that of the last near plane crossed. Written without branches, in lanes.
+    #[inline(always)]
+    fn hit_box(&mut self, b: &crate::world::Aabb, o: V3, code: u64) {
+        let min = |a: f64, b: f64| if a < b { a } else { b };
+        let max = |a: f64, b: f64| if a > b { a } else { b };
+        let mut near = [[0.0; TILE]; 3];
+        let mut far = self.t;
+        for c in 0..3 {
+            let (lo, hi) = (b.min[c] - o[c], b.max[c] - o[c]);
+            for l in 0..TILE {
+                let ta = lo * self.inv[c][l];
+                let tb = hi * self.inv[c][l];
+                near[c][l] = min(ta, tb);
+                far[l] = min(far[l], max(ta, tb));
+            }
+        }
+        for l in 0..TILE {
+            let (n0, n1, n2) = (near[0][l], near[1][l], near[2][l]);
+            let t = max(max(n0, n1), n2);
+            let axis = if (n0 >= n1) & (n0 >= n2) {
+                0
+            } else if n1 >= n2 {
+                1
+            } else {
+                2
+            };
+            let hit = (t > 1e-4) & (t <= far[l]);
+            self.t[l] = if hit { t } else { self.t[l] };
+            self.code[l] = if hit { code | axis } else { self.code[l] };
+        }
+    }
+}
+
+/// What a row's pixel shows in [`RowPoints::what`] when it is the person.
+const PERSON: u32 = u32::MAX;
+
+/// One row's visible surface points between the passes of [`Renderer::render_impl`], one entry
+/// per rendered pixel, field by field so that the shading passes run in lanes. The fields keep
+/// the length of the longest row seen; the first `len` entries are the row's.
+#[derive(Default)]
+struct RowPoints {
+    /// Entries of this row.
+    len: usize,
+    /// Column of the pixel.
+    col: Vec<u32>,
+    /// Index of the surface's material in [`World::materials`], or [`PERSON`].
+    what: Vec<u32>,
+    /// Base colour: the material's albedo or the person's clothing.
+    base: Vec<[f32; 3]>,
+    /// World position, x, y, z.
+    p: [Vec<f32>; 3],
+    /// Unit normal, x, y, z.
+    n: [Vec<f32>; 3],
+    /// Face coordinates u, v and the footprint along them (metres; zero for the person): until
+    /// [`RowPoints::footprints`], the cone's width and the ray's components along the normal, u
+    /// and v in the place of the footprint.
+    tex: [Vec<f32>; 6],
+    /// Texture factor of `base`.
+    k: Vec<f32>,
+    /// Irradiance.
+    e: Vec<f32>,
+    /// The points in the order of their materials (the person's last), and each material's
+    /// points gathered in that order: `tex`'s first four, then their factors.
+    order: Vec<u32>,
+    gathered: [Vec<f32>; 5],
+    /// The row's materials, and where each one's points begin in `order`.
+    materials: Vec<(u32, usize)>,
+}
+
+impl RowPoints {
+    /// Empties the row for one of `width` pixels.
+    fn clear(&mut self, width: usize) {
+        self.len = 0;
+        if self.col.len() < width {
+            self.col.resize(width, 0);
+            self.what.resize(width, 0);
+            self.base.resize(width, [0.0; 3]);
+            for v in self.p.iter_mut().chain(&mut self.n).chain(&mut self.tex) {
+                v.resize(width, 0.0);
+            }
+            self.k.resize(width, 0.0);
+            self.e.resize(width, 0.0);
+            self.order.resize(width, 0);
+            for g in &mut self.gathered {
+                g.resize(width, 0.0);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, col: usize, what: u32, base: [f32; 3], p: V3, n: V3, tex: [f64; 6]) {
+        let i = self.len;
+        self.col[i] = col as u32;
+        self.what[i] = what;
+        self.base[i] = base;
+        for c in 0..3 {
+            self.p[c][i] = p[c] as f32;
+            self.n[c][i] = n[c] as f32;
+        }
+        for (v, t) in self.tex.iter_mut().zip(tex) {
+            v[i] = t as f32;
+        }
+        self.len = i + 1;
+    }
+
+    /// The footprint of each pixel on its face from the cone's width `s` and the ray's components
+    /// `d_n` (normal) and `d_c` (face axis c): the cone's ellipse on the face spans
+    /// s·√(1 + d_c² / d_n²) = s·√(d_n² + d_c²) / |d_n| along axis c. In lanes: a division and two
+    /// square roots a pixel.
+    fn footprints(&mut self) {
+        let n = self.len;
+        let [_, _, s, dn, da, db] = &mut self.tex;
+        let lanes = s[..n]
+            .iter_mut()
+            .zip(&mut dn[..n])
+            .zip(&da[..n])
+            .zip(&db[..n]);
+        for (((s, dn), da), db) in lanes {
+            let m = dn.abs().max(1e-3);
+            let k = *s / m;
+            (*s, *dn) = (k * (m * m + da * da).sqrt(), k * (m * m + db * db).sqrt());
+        }
+    }
+
+    /// Fills `k` (each material's texture over its points; 1 for the person) and `e` (the
+    /// lights).
+    fn shade(&mut self, world: &World, lit: &Lighting) {
+        self.footprints();
+        let n = self.len;
+        // Counting sort of the points by material: count each one's points, then place them.
+        self.materials.clear();
+        let mut slot = usize::MAX;
+        for &m in &self.what[..n] {
+            if slot >= self.materials.len() || self.materials[slot].0 != m {
+                slot = match self.materials.iter().position(|&(x, _)| x == m) {
+                    Some(j) => j,
+                    None => {
+                        self.materials.push((m, 0));
+                        self.materials.len() - 1
+                    }
+                };
+            }
+            self.materials[slot].1 += 1;
+        }
+        if let [(m, _)] = self.materials[..]
+            && m != PERSON
+        {
+            // One surface across the row: no gathering.
+            let [u, v, wu, wv, ..] = &self.tex;
+            let (u, v, wu, wv) = (&u[..n], &v[..n], &wu[..n], &wv[..n]);
+            world.materials[m as usize].shade_into(u, v, wu, wv, &mut self.k[..n]);
+        } else {
+            self.shade_gathered(world);
+        }
+        let [px, py, pz] = &self.p;
+        let [nx, ny, nz] = &self.n;
+        lit.irradiance_into(
+            [&px[..n], &py[..n], &pz[..n]],
+            [&nx[..n], &ny[..n], &nz[..n]],
+            &mut self.e[..n],
+        );
+    }
+
+    /// `k` for a row of several materials: each one's points gathered, shaded together and put
+    /// back.
+    fn shade_gathered(&mut self, world: &World) {
+        let n = self.len;
+        let mut begin = 0;
+        for (_, c) in &mut self.materials {
+            (*c, begin) = (begin, begin + *c);
+        }
+        let mut next: Vec<usize> = Vec::new();
+        next.extend(self.materials.iter().map(|&(_, b)| b));
+        let mut slot = usize::MAX;
+        for (i, &m) in self.what[..n].iter().enumerate() {
+            if slot >= self.materials.len() || self.materials[slot].0 != m {
+                slot = self
+                    .materials
+                    .iter()
+                    .position(|&(x, _)| x == m)
+                    .expect("counted");
+            }
+            self.order[next[slot]] = i as u32;
+            next[slot] += 1;
+        }
+        for (g, t) in self.gathered.iter_mut().zip(&self.tex[..4]) {
+            for (g, &i) in g.iter_mut().zip(&self.order[..n]) {
+                *g = t[i as usize];
+            }
+        }
+        let [gu, gv, gwu, gwv, gk] = &mut self.gathered;
+        for (j, &(m, b)) in self.materials.iter().enumerate() {
+            let e = self.materials.get(j + 1).map_or(n, |&(_, e)| e);
+            if m == PERSON {
+                gk[b..e].fill(1.0);
+            } else {
+                let r = b..e;
+                let (u, v, wu, wv) = (&gu[r.clone()], &gv[r.clone()], &gwu[r.clone()], &gwv[r]);
+                world.materials[m as usize].shade_into(u, v, wu, wv, &mut gk[b..e]);
+            }
+        }
+        for (&k, &i) in gk[..n].iter().zip(&self.order[..n]) {
+            self.k[i as usize] = k;
         }
     }
 }
@@ -505,6 +824,34 @@ mod tests {
         let head = r.project(&pose, [1.5, 4.0, 1.6]).unwrap();
         let i = head[0] as usize + head[1] as usize * 346;
         assert_eq!(img.mask[i], 1);
+    }
+
+    #[test]
+    fn the_avx2_build_traces_the_same_hits() {
+        // Every span of a view with racks and the person: the dispatched tracer (AVX2 where the
+        // CPU has it) and the generic build agree to the bit, so recordings do not depend on the
+        // CPU.
+        let world = crate::scene::build(crate::scene::Background::Aisles, 4);
+        let r = Renderer::new(Intrinsics::default(), Mount::default());
+        let pose = DroneTrajectory::steady([0.1, 0.3, 1.7], 0.05, 0.0).pose(0.0);
+        let body = Walker::standing(Subject::get(3), 0.5, 4.0, 0.7).body(0.0);
+        let lists = r.tile_lists(&world, &pose, &body);
+        let (w, h) = r.size();
+        let mut people = 0;
+        for v in 0..h {
+            for tx in 0..r.tiles_x {
+                let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
+                let list = &lists[(v / TILE) * r.tiles_x + tx];
+                let rays = &r.rays[v * w + u0..v * w + u1];
+                let a = Renderer::trace_span(&world, &body, list, &pose, rays);
+                let b = trace_span_generic(&world, &body, list, &pose, rays);
+                for l in 0..u1 - u0 {
+                    assert_eq!((a.t[l].to_bits(), a.code[l]), (b.t[l].to_bits(), b.code[l]));
+                    people += matches!(a.hit(l), Surface::Person(_)) as usize;
+                }
+            }
+        }
+        assert!(people > 100, "{people} person pixels");
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! Procedural surface textures (value noise, floor tiles, wall panels, cardboard) so that a moving
 //! camera sees edges everywhere, as the event camera needs: at a point, and averaged over a pixel's
-//! footprint.
+//! footprint; over many points at once, in f32 lanes the compiler vectorises.
 
 use serde::{Deserialize, Serialize};
 
@@ -44,40 +44,9 @@ impl Material {
     }
 
     /// Reflectance at surface coordinates `(u, v)` (metres in the plane of the face; `v` vertical on
-    /// vertical faces).
+    /// vertical faces): [`Material::albedo_filtered`] over a footprint of zero.
     pub fn albedo_at(&self, u: f64, v: f64) -> [f32; 3] {
-        let m = match self.pattern {
-            Pattern::Plain => return self.albedo,
-            Pattern::Noise { size_m } => fbm(u / size_m, v / size_m, self.seed),
-            Pattern::Tiles { size_m } => {
-                let (tu, tv) = (floor(u / size_m), floor(v / size_m));
-                let (fu, fv) = (u / size_m - tu, v / size_m - tv);
-                let joint = 0.02 / size_m;
-                if fu < joint || fv < joint {
-                    0.0
-                } else {
-                    let n = 0.5 + 0.6 * (fbm(u * 4.0, v * 4.0, self.seed) - 0.5);
-                    // Value noise on its own lattice points is the lattice hash.
-                    let tile = hash(tu as i64, tv as i64, self.seed ^ 7);
-                    0.75 * n + 0.25 * tile
-                }
-            }
-            Pattern::Panels { width_m } => {
-                let fu = frac(u / width_m);
-                if fu < 0.03 {
-                    0.0
-                } else {
-                    fbm(u * 2.0, v * 2.0, self.seed)
-                }
-            }
-            Pattern::Cardboard => {
-                let band = (v.rem_euclid(0.4) - 0.2).abs() < 0.025;
-                let n = fbm(u * 10.0, v * 10.0, self.seed);
-                if band { 0.95 } else { 0.35 + 0.3 * n }
-            }
-        } as f32;
-        let k = 1.0 - self.contrast + 2.0 * self.contrast * m;
-        [self.albedo[0] * k, self.albedo[1] * k, self.albedo[2] * k]
+        self.albedo_filtered(u, v, 0.0, 0.0)
     }
 
     /// Reflectance averaged over a pixel's footprint: the box of `wu × wv` metres around
@@ -87,62 +56,127 @@ impl Material {
     /// fraction of a pixel, and the DVS fires on the flicker. Joints, seams and bands are averaged
     /// exactly (the covered fraction of the box); each noise octave, and the floor tiles' own shade,
     /// keep the contrast a box of that many lattice cells leaves ([`octave_gain`]). A zero
-    /// footprint gives [`Material::albedo_at`].
-    #[inline]
+    /// footprint is a point sample. One point of [`Material::shade_into`].
     pub fn albedo_filtered(&self, u: f64, v: f64, wu: f64, wv: f64) -> [f32; 3] {
-        if wu <= 0.0 && wv <= 0.0 {
-            return self.albedo_at(u, v);
-        }
-        let m = match self.pattern {
-            Pattern::Plain => return self.albedo,
-            Pattern::Noise { size_m } => {
-                let k = 1.0 / size_m;
-                fbm_filtered(u * k, v * k, self.seed, wu * k, wv * k)
+        let mut k = [0.0];
+        self.shade_into(
+            &[u as f32],
+            &[v as f32],
+            &[wu.max(0.0) as f32],
+            &[wv.max(0.0) as f32],
+            &mut k,
+        );
+        [
+            self.albedo[0] * k[0],
+            self.albedo[1] * k[0],
+            self.albedo[2] * k[0],
+        ]
+    }
+
+    /// For each surface point `(u[i], v[i])` with footprint `wu[i] × wv[i]` (metres, ≥ 0; zero for
+    /// a point sample), the factor `k[i]` of [`Material::albedo`] that gives its filtered
+    /// reflectance (see [`Material::albedo_filtered`]). The renderer shades a row's points of one
+    /// material in one call: the loops run in f32 lanes, 8 wide where the CPU has AVX2, with the
+    /// same values on every CPU.
+    ///
+    /// # Panics
+    /// When the slices' lengths differ.
+    pub fn shade_into(&self, u: &[f32], v: &[f32], wu: &[f32], wv: &[f32], k: &mut [f32]) {
+        let n = k.len();
+        assert!(
+            u.len() == n && v.len() == n && wu.len() == n && wv.len() == n,
+            "shade_into: slices of different lengths"
+        );
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above); the function is otherwise safe.
+                unsafe { shade_avx2(self, u, v, wu, wv, k) };
+                return;
             }
-            Pattern::Tiles { size_m } => {
-                let k = 1.0 / size_m;
-                let (su, sv) = (u * k, v * k);
-                let (ku, kv) = (wu * k, wv * k);
-                let joint = 0.02 * k;
+        }
+        shade_generic(self, u, v, wu, wv, k);
+    }
+}
+
+/// [`shade_generic`] compiled for AVX2: wider vectors only (Rust does not contract `a * b + c`
+/// into FMAs), so the values are bit-identical.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn shade_avx2(m: &Material, u: &[f32], v: &[f32], wu: &[f32], wv: &[f32], k: &mut [f32]) {
+    shade_generic(m, u, v, wu, wv, k);
+}
+
+/// The pattern's value in [0, 1] at every point, then the material's factor `1 − c + 2·c·value`:
+/// one branch-free loop per pattern, so that the compiler vectorises it.
+#[inline(always)]
+fn shade_generic(m: &Material, u: &[f32], v: &[f32], wu: &[f32], wv: &[f32], k: &mut [f32]) {
+    let seed = m.seed;
+    let points = u.iter().zip(v).zip(wu.iter().zip(wv)).zip(k.iter_mut());
+    match m.pattern {
+        Pattern::Plain => {
+            k.fill(1.0);
+            return;
+        }
+        Pattern::Noise { size_m } => {
+            let s = (1.0 / size_m) as f32;
+            for (((&u, &v), (&wu, &wv)), k) in points {
+                *k = fbm_filtered(u * s, v * s, seed, wu * s, wv * s);
+            }
+        }
+        Pattern::Tiles { size_m } => {
+            let s = (1.0 / size_m) as f32;
+            let joint = (0.02 / size_m) as f32;
+            for (((&u, &v), (&wu, &wv)), k) in points {
+                let (su, sv) = (u * s, v * s);
+                let (ku, kv) = (wu * s, wv * s);
                 let (cu, cv) = (stripe_cover(su, joint, ku), stripe_cover(sv, joint, kv));
                 let cover = cu + cv - cu * cv;
-                let n = 0.5
-                    + 0.6 * (fbm_filtered(u * 4.0, v * 4.0, self.seed, wu * 4.0, wv * 4.0) - 0.5);
+                let n =
+                    0.5 + 0.6 * (fbm_filtered(u * 4.0, v * 4.0, seed, wu * 4.0, wv * 4.0) - 0.5);
+                // Value noise on its own lattice points is the lattice hash.
                 let tile = 0.5
-                    + (hash(floor(su) as i64, floor(sv) as i64, self.seed ^ 7) - 0.5)
+                    + (hash(trunc_i32(floor(su)), trunc_i32(floor(sv)), seed ^ 7) - 0.5)
                         * octave_gain(ku, kv);
-                (1.0 - cover) * (0.75 * n + 0.25 * tile)
+                *k = (1.0 - cover) * (0.75 * n + 0.25 * tile);
             }
-            Pattern::Panels { width_m } => {
-                let k = 1.0 / width_m;
-                let cover = stripe_cover(u * k, 0.03, wu * k);
-                (1.0 - cover) * fbm_filtered(u * 2.0, v * 2.0, self.seed, wu * 2.0, wv * 2.0)
+        }
+        Pattern::Panels { width_m } => {
+            let s = (1.0 / width_m) as f32;
+            for (((&u, &v), (&wu, &wv)), k) in points {
+                let cover = stripe_cover(u * s, 0.03, wu * s);
+                *k = (1.0 - cover) * fbm_filtered(u * 2.0, v * 2.0, seed, wu * 2.0, wv * 2.0);
             }
-            Pattern::Cardboard => {
+        }
+        Pattern::Cardboard => {
+            for (((&u, &v), (&wu, &wv)), k) in points {
                 // The tape: |v mod 0.4 − 0.2| < 0.025, i.e. 0.4375..0.5625 of each 0.4 m period.
                 let band = stripe_cover(v * 2.5 - 0.4375, 0.125, wv * 2.5);
-                let n = fbm_filtered(u * 10.0, v * 10.0, self.seed, wu * 10.0, wv * 10.0);
-                band * 0.95 + (1.0 - band) * (0.35 + 0.3 * n)
+                let n = fbm_filtered(u * 10.0, v * 10.0, seed, wu * 10.0, wv * 10.0);
+                *k = band * 0.95 + (1.0 - band) * (0.35 + 0.3 * n);
             }
-        } as f32;
-        let k = 1.0 - self.contrast + 2.0 * self.contrast * m;
-        [self.albedo[0] * k, self.albedo[1] * k, self.albedo[2] * k]
+        }
+    }
+    let (a, b) = (1.0 - m.contrast, 2.0 * m.contrast);
+    for k in k.iter_mut() {
+        *k = a + b * *k;
     }
 }
 
 /// The fraction of the interval of length `w` centred on `x` that lies in the stripes
-/// `[k, k + width)` of unit period (`0 < width < 1`); a point test when `w` is 0.
-#[inline]
-fn stripe_cover(x: f64, width: f64, w: f64) -> f64 {
-    if w <= 0.0 {
-        return (frac(x) < width) as u8 as f64;
-    }
+/// `[k, k + width)` of unit period (`0 < width < 1`); a point test when `w` is 0. Taken from the
+/// start of `x`'s own period, so that f32 keeps its precision for a footprint far below a period.
+#[inline(always)]
+fn stripe_cover(x: f32, width: f32, w: f32) -> f32 {
+    let x = frac(x);
     // The covered length from 0 to `y`: whole periods, then the part of this one.
-    let covered = |y: f64| {
+    let covered = |y: f32| {
         let f = floor(y);
         f * width + (y - f).min(width)
     };
-    ((covered(x + 0.5 * w) - covered(x - 0.5 * w)) / w).clamp(0.0, 1.0)
+    let spread = ((covered(x + 0.5 * w) - covered(x - 0.5 * w)) / w).clamp(0.0, 1.0);
+    let point = if x < width { 1.0 } else { 0.0 };
+    if w > 0.0 { spread } else { point }
 }
 
 /// The contrast left in value noise averaged over a box of `wu × wv` lattice cells, relative to
@@ -150,85 +184,88 @@ fn stripe_cover(x: f64, width: f64, w: f64) -> f64 {
 /// spans many cells (the mean of that many independent lattice values along the axis); the two axes
 /// multiply. The 1.25 is this noise's own: measured, the spread of its box averages follows the
 /// form within 2 % from 0.25 to 8 cells along one axis
-/// (`octave_gain_is_the_spread_of_box_averaged_noise` holds it to 10 % over 400 boxes, 1-D and 2-D).
-#[inline]
-pub fn octave_gain(wu: f64, wv: f64) -> f64 {
+/// (`octave_gain_is_the_spread_of_box_averaged_noise` holds it to 10 % over 1 500 boxes, 1-D and 2-D).
+#[inline(always)]
+pub fn octave_gain(wu: f32, wv: f32) -> f32 {
     const K: f32 = 1.0 / (1.25 * 1.25);
-    // In f32: a shading factor needs no more, and its square roots cost half as much.
-    let (wu, wv) = (wu as f32, wv as f32);
-    (1.0 / ((1.0 + K * wu * wu) * (1.0 + K * wv * wv)).sqrt().sqrt()) as f64
+    1.0 / ((1.0 + K * wu * wu) * (1.0 + K * wv * wv)).sqrt().sqrt()
 }
 
 /// [`fbm`] averaged over a box of `wx × wy` lattice cells of the first octave: each octave around
 /// its mean (1/2) with the contrast [`octave_gain`] leaves it; an octave left with under a
-/// hundredth of its contrast is not evaluated.
-#[inline]
-fn fbm_filtered(x: f64, y: f64, seed: u32, wx: f64, wy: f64) -> f64 {
+/// hundredth of its contrast is its mean.
+#[inline(always)]
+fn fbm_filtered(x: f32, y: f32, seed: u32, wx: f32, wy: f32) -> f32 {
     let g1 = octave_gain(wx, wy);
-    let first = if g1 < 0.01 {
-        0.5
-    } else {
-        0.5 + (value_noise(x, y, seed) - 0.5) * g1
-    };
+    let g1 = if g1 < 0.01 { 0.0 } else { g1 };
+    let first = 0.5 + (value_noise(x, y, seed) - 0.5) * g1;
     let g2 = octave_gain(2.03 * wx, 2.03 * wy);
-    let second = if g2 < 0.01 {
-        0.5
-    } else {
-        0.5 + (value_noise(2.03 * x + 17.1, 2.03 * y - 3.7, seed ^ 0x5bd1) - 0.5) * g2
-    };
+    let g2 = if g2 < 0.01 { 0.0 } else { g2 };
+    let second = 0.5 + (value_noise(2.03 * x + 17.1, 2.03 * y - 3.7, seed ^ 0x5bd1) - 0.5) * g2;
     (2.0 * first + second) / 3.0
 }
 
-#[inline]
-fn hash(ix: i64, iy: i64, seed: u32) -> f64 {
-    mix((ix as u64).wrapping_mul(HX)
-        ^ (iy as u64).wrapping_mul(HY)
-        ^ (seed as u64).wrapping_mul(HS))
+/// The lattice value at `(ix, iy)`: uniform in [0, 1), independent between points and seeds.
+#[inline(always)]
+fn hash(ix: i32, iy: i32, seed: u32) -> f32 {
+    mix((ix as u32).wrapping_mul(HX) ^ (iy as u32).wrapping_mul(HY) ^ seed.wrapping_mul(HS))
 }
 
-const HX: u64 = 0x9E37_79B9_7F4A_7C15;
-const HY: u64 = 0xC2B2_AE3D_27D4_EB4F;
-const HS: u64 = 0x1656_67B1_9E37_79F9;
+const HX: u32 = 0x8DA6_B343;
+const HY: u32 = 0xD816_3841;
+const HS: u32 = 0xCB1A_B31F;
 
-/// The finaliser of [`hash`]: a lattice key to [0, 1).
+/// The finaliser of [`hash`] (the `lowbias32` integer hash): a lattice key to [0, 1). 32-bit, so
+/// that eight keys fit one AVX2 multiply.
 #[inline(always)]
-fn mix(mut h: u64) -> f64 {
-    h ^= h >> 29;
-    h = h.wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    h ^= h >> 32;
-    (h >> 40) as f64 / (1u64 << 24) as f64
+fn mix(mut h: u32) -> f32 {
+    h ^= h >> 16;
+    h = h.wrapping_mul(0x7FEB_352D);
+    h ^= h >> 15;
+    h = h.wrapping_mul(0x846C_A68B);
+    h ^= h >> 16;
+    ((h >> 8) as i32) as f32 * (1.0 / (1u32 << 24) as f32)
 }
 
-/// `x.floor()`, without the libm call that `f64::floor` is on the default x86-64 target (no SSE4.1
-/// rounding instruction); the same value for every `x`.
+/// `x.floor()` from a conversion to an integer, which vectorises where `floor` is a libm call (the
+/// default x86-64 target has no SSE4.1 rounding instruction); the same value for every `x` (from
+/// 2²³ on every f32 is an integer).
 #[inline(always)]
-fn floor(x: f64) -> f64 {
-    if x.abs() < 4.5e15 {
-        let t = x as i64 as f64;
-        if t > x { t - 1.0 } else { t }
-    } else {
-        x.floor()
-    }
+fn floor(x: f32) -> f32 {
+    let t = trunc_i32(x) as f32;
+    let t = if t > x { t - 1.0 } else { t };
+    if x.abs() < 8_388_608.0 { t } else { x }
 }
 
-/// `x.rem_euclid(1.0)` without `fmod`: both are `x + n` for the integer `n` that brings it into
-/// [0, 1), rounded once, so the values are the same.
+/// `x` truncated to an integer, for `|x| < 2²³`; other values give some integer of that range.
+/// Unlike `x as i32` (saturating, and NaN to 0), a plain conversion, which vectorises.
 #[inline(always)]
-fn frac(x: f64) -> f64 {
+fn trunc_i32(x: f32) -> i32 {
+    // `max` and `min` take the number where the other operand is NaN (`clamp` keeps a NaN).
+    #[allow(clippy::manual_clamp)]
+    let x = x.max(-8_388_608.0).min(8_388_608.0);
+    // SAFETY: `x` is a number in [−2²³, 2²³], so its truncation fits an i32.
+    unsafe { x.to_int_unchecked() }
+}
+
+/// `x.rem_euclid(1.0)`: `x − floor(x)`, exact in floating point.
+#[inline(always)]
+fn frac(x: f32) -> f32 {
     x - floor(x)
 }
 
 /// Smooth value noise in [0, 1) on a unit lattice.
-pub fn value_noise(x: f64, y: f64, seed: u32) -> f64 {
+#[inline(always)]
+pub fn value_noise(x: f32, y: f32, seed: u32) -> f32 {
     let (x0, y0) = (floor(x), floor(y));
     let (fx, fy) = (x - x0, y - y0);
     let (sx, sy) = (fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy));
-    let (ix, iy) = (x0 as i64, y0 as i64);
+    let (ix, iy) = (trunc_i32(x0), trunc_i32(y0));
     // The four corners' keys of `hash`, sharing its products ((i + 1)·K = i·K + K, wrapping).
     let (kx, ky, ks) = (
-        (ix as u64).wrapping_mul(HX),
-        (iy as u64).wrapping_mul(HY),
-        (seed as u64).wrapping_mul(HS),
+        (ix as u32).wrapping_mul(HX),
+        (iy as u32).wrapping_mul(HY),
+        seed.wrapping_mul(HS),
     );
     let (kx1, ky1) = (kx.wrapping_add(HX), ky.wrapping_add(HY));
     let a = mix(kx ^ ky ^ ks);
@@ -241,7 +278,7 @@ pub fn value_noise(x: f64, y: f64, seed: u32) -> f64 {
 }
 
 /// Two octaves of value noise, in [0, 1).
-pub fn fbm(x: f64, y: f64, seed: u32) -> f64 {
+pub fn fbm(x: f32, y: f32, seed: u32) -> f32 {
     (2.0 * value_noise(x, y, seed) + value_noise(2.03 * x + 17.1, 2.03 * y - 3.7, seed ^ 0x5bd1))
         / 3.0
 }
@@ -252,14 +289,14 @@ mod tests {
 
     #[test]
     fn noise_is_bounded_continuous_and_varied() {
-        let mut lo = 1.0f64;
-        let mut hi = 0.0f64;
+        let mut lo = 1.0f32;
+        let mut hi = 0.0f32;
         for i in 0..2000 {
-            let x = i as f64 * 0.173;
+            let x = i as f32 * 0.173;
             let n = fbm(x, 0.5 * x, 3);
             assert!((0.0..1.0).contains(&n));
             // A small step changes the value a little (continuity).
-            assert!((fbm(x + 1e-4, 0.5 * x, 3) - n).abs() < 1e-2);
+            assert!((fbm(x + 1e-3, 0.5 * x, 3) - n).abs() < 1e-2);
             lo = lo.min(n);
             hi = hi.max(n);
         }
@@ -267,11 +304,11 @@ mod tests {
     }
 
     /// The textbook forms the fast ones stand for.
-    fn value_noise_ref(x: f64, y: f64, seed: u32) -> f64 {
+    fn value_noise_ref(x: f32, y: f32, seed: u32) -> f32 {
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
         let (sx, sy) = (fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy));
-        let (ix, iy) = (x0 as i64, y0 as i64);
+        let (ix, iy) = (x0 as i32, y0 as i32);
         let (a, b) = (hash(ix, iy, seed), hash(ix + 1, iy, seed));
         let (c, d) = (hash(ix, iy + 1, seed), hash(ix + 1, iy + 1, seed));
         let top = a + (b - a) * sx;
@@ -285,7 +322,7 @@ mod tests {
             rng = rng
                 .wrapping_mul(6_364_136_223_846_793_005)
                 .wrapping_add(1_442_695_040_888_963_407);
-            (rng >> 11) as f64 / (1u64 << 53) as f64
+            (rng >> 40) as f32 / (1u64 << 24) as f32
         };
         for _ in 0..100_000 {
             let (x, y) = (400.0 * next() - 200.0, 400.0 * next() - 200.0);
@@ -293,13 +330,73 @@ mod tests {
             assert_eq!(frac(x), x.rem_euclid(1.0), "{x}");
             assert_eq!(value_noise(x, y, 7), value_noise_ref(x, y, 7));
             let (i, j) = (x.floor(), y.floor());
-            assert_eq!(value_noise_ref(i, j, 9), hash(i as i64, j as i64, 9));
+            assert_eq!(value_noise_ref(i, j, 9), hash(i as i32, j as i32, 9));
         }
-        for x in [-2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 1e15, -1e15, 1e17, -1e17] {
+        for x in [
+            -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 8.3e6, -8.3e6, 1e15, -1e15, 1e38, -1e38,
+        ] {
             assert_eq!(floor(x), x.floor());
             assert_eq!(frac(x), x.rem_euclid(1.0));
         }
-        assert!(floor(f64::NAN).is_nan());
+        assert!(floor(f32::NAN).is_nan());
+    }
+
+    #[test]
+    fn lattice_values_are_uniform_and_independent() {
+        // 100 000 lattice points: the mean and variance of U(0, 1), and no correlation between
+        // neighbours along either axis or between seeds.
+        let n = 100_000;
+        let at =
+            |i: i32, dx: i32, dy: i32, seed: u32| hash(i % 317 + dx, i / 317 + dy, seed) as f64;
+        let mean = (0..n).map(|i| at(i, 0, 0, 5)).sum::<f64>() / n as f64;
+        let var = (0..n).map(|i| (at(i, 0, 0, 5) - mean).powi(2)).sum::<f64>() / n as f64;
+        assert!(
+            (mean - 0.5).abs() < 0.005 && (var - 1.0 / 12.0).abs() < 0.002,
+            "{mean} {var}"
+        );
+        for (dx, dy, seed) in [(1, 0, 5), (0, 1, 5), (0, 0, 6)] {
+            let cov = (0..n)
+                .map(|i| (at(i, 0, 0, 5) - 0.5) * (at(i, dx, dy, seed) - 0.5))
+                .sum::<f64>()
+                / n as f64;
+            assert!(
+                (cov / var).abs() < 0.02,
+                "({dx}, {dy}, {seed}): {}",
+                cov / var
+            );
+        }
+    }
+
+    #[test]
+    fn the_avx2_build_gives_the_same_values() {
+        // Every pattern over points with and without footprints: the vector build and the
+        // scalar one (lanes of one) agree to the bit, so recordings do not depend on the CPU.
+        let n = 1000;
+        let u: Vec<f32> = (0..n).map(|i| i as f32 * 0.0371 - 12.0).collect();
+        let v: Vec<f32> = (0..n).map(|i| 3.0 - i as f32 * 0.0173).collect();
+        let wu: Vec<f32> = (0..n).map(|i| (i % 7) as f32 * 0.003).collect();
+        let wv: Vec<f32> = (0..n).map(|i| (i % 5) as f32 * 0.011).collect();
+        for pattern in [
+            Pattern::Plain,
+            Pattern::Noise { size_m: 0.3 },
+            Pattern::Tiles { size_m: 1.0 },
+            Pattern::Panels { width_m: 1.2 },
+            Pattern::Cardboard,
+        ] {
+            let m = Material {
+                albedo: [0.5; 3],
+                pattern,
+                contrast: 0.4,
+                seed: 9,
+            };
+            let mut all = vec![0.0; n];
+            m.shade_into(&u, &v, &wu, &wv, &mut all);
+            for i in 0..n {
+                let mut one = [0.0];
+                shade_generic(&m, &u[i..=i], &v[i..=i], &wu[i..=i], &wv[i..=i], &mut one);
+                assert_eq!(one[0].to_bits(), all[i].to_bits(), "{pattern:?} at {i}");
+            }
+        }
     }
 
     /// The mean of `f` over an `n × n` grid of sample points filling the box `w × h` around (u, v).
@@ -328,10 +425,13 @@ mod tests {
         ] {
             let n = 200_000;
             let inside = (0..n)
-                .filter(|&i| frac(x + w * ((i as f64 + 0.5) / n as f64 - 0.5)) < width)
+                .filter(|&i| {
+                    let y = x as f64 + w as f64 * ((i as f64 + 0.5) / n as f64 - 0.5);
+                    y.rem_euclid(1.0) < width as f64
+                })
                 .count() as f64
                 / n as f64;
-            let c = stripe_cover(x, width, w);
+            let c = stripe_cover(x, width, w) as f64;
             assert!(
                 (c - inside).abs() < 1e-4,
                 "({x}, {width}, {w}): {c} vs {inside}"
@@ -392,19 +492,21 @@ mod tests {
         };
         for (wu, wv) in [(1.0, 1.0), (3.0, 3.0), (8.0, 8.0), (4.0, 0.02), (0.5, 2.0)] {
             let (mut truth, mut model) = (Vec::new(), Vec::new());
-            for k in 0..400 {
-                let (u, v) = (k as f64 * 7.31 + 0.2, k as f64 * 3.17 - 50.0);
+            // Boxes far enough apart (more than 8 cells) to be independent samples.
+            for k in 0..1500 {
+                let (u, v) = (k as f64 * 19.37 + 0.2, k as f64 * 23.71 - 50.0);
                 let n = 64;
                 let mut sum = 0.0;
                 for i in 0..n {
                     for j in 0..n {
                         let x = u + wu * ((i as f64 + 0.5) / n as f64 - 0.5);
                         let y = v + wv * ((j as f64 + 0.5) / n as f64 - 0.5);
-                        sum += value_noise(x, y, 11);
+                        sum += value_noise(x as f32, y as f32, 11) as f64;
                     }
                 }
                 truth.push(sum / (n * n) as f64);
-                model.push(0.5 + (value_noise(u, v, 11) - 0.5) * octave_gain(wu, wv));
+                let g = octave_gain(wu as f32, wv as f32) as f64;
+                model.push(0.5 + (value_noise(u as f32, v as f32, 11) as f64 - 0.5) * g);
             }
             let (t, m) = (std(&truth), std(&model));
             assert!(

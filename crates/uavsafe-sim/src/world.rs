@@ -296,6 +296,36 @@ mod tests {
     }
 
     #[test]
+    fn the_avx2_build_lights_alike() {
+        // Points all over a hall, facing every axis: the dispatched lanes (AVX2 where the CPU has
+        // it) and the generic build agree to the bit, and each point is the scalar form.
+        let w = World::hall(-10.0, -10.0, 10.0, 20.0, 6.0, 1);
+        let lit = w.lighting_near([0.0, 3.0, 1.5], 6);
+        let n = 999;
+        let p: [Vec<f32>; 3] = std::array::from_fn(|c| {
+            (0..n)
+                .map(|i| ((i * (c + 3)) % 37) as f32 * 0.5 - 9.0)
+                .collect()
+        });
+        let nrm: [Vec<f32>; 3] = std::array::from_fn(|c| {
+            (0..n)
+                .map(|i| if i % 3 == c { [1.0, -1.0][i % 2] } else { 0.0 })
+                .collect()
+        });
+        let (ps, ns) = ([&p[0][..], &p[1], &p[2]], [&nrm[0][..], &nrm[1], &nrm[2]]);
+        let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+        lit.irradiance_into(ps, ns, &mut a);
+        irradiance_generic(&lit, ps, ns, &mut b);
+        for i in 0..n {
+            assert_eq!(a[i].to_bits(), b[i].to_bits(), "point {i}");
+            let at = |v: &[Vec<f32>; 3]| [v[0][i] as f64, v[1][i] as f64, v[2][i] as f64];
+            let e = lit.irradiance(at(&p), at(&nrm));
+            assert_eq!(e.to_bits(), a[i].to_bits());
+        }
+        assert!(a.iter().any(|&e| e > 2.0 * lit.ambient));
+    }
+
+    #[test]
     fn light_falls_off_with_the_square_of_distance() {
         let mut w = World::hall(-10.0, -10.0, 10.0, 10.0, 5.0, 1);
         w.lights = vec![Light {
@@ -336,18 +366,68 @@ pub struct Lighting {
 }
 
 impl Lighting {
-    /// Irradiance factor at `p` with unit normal `n`, as [`World::irradiance`].
-    #[inline]
+    /// Irradiance factor at `p` with unit normal `n`, as [`World::irradiance`]: one point of
+    /// [`Lighting::irradiance_into`].
     pub fn irradiance(&self, p: V3, n: V3) -> f32 {
-        let mut e = self.ambient;
-        for l in &self.lights {
-            let d = sub(l.pos, p);
-            let r2 = dot(d, d);
-            let c = dot(d, n);
-            if c > 0.0 {
-                e += l.power * (c / (r2 * r2.sqrt())) as f32;
+        let f = |v: V3| [[v[0] as f32], [v[1] as f32], [v[2] as f32]];
+        let (p, n) = (f(p), f(n));
+        let mut e = [0.0];
+        self.irradiance_into([&p[0], &p[1], &p[2]], [&n[0], &n[1], &n[2]], &mut e);
+        e[0]
+    }
+
+    /// The irradiance factor at every point `(p[0][i], p[1][i], p[2][i])` with unit normal
+    /// `(n[0][i], n[1][i], n[2][i])`, into `e[i]`: in f32 lanes, 8 wide where the CPU has AVX2,
+    /// with the same values on every CPU.
+    ///
+    /// # Panics
+    /// When the slices' lengths differ.
+    pub fn irradiance_into(&self, p: [&[f32]; 3], n: [&[f32]; 3], e: &mut [f32]) {
+        let len = e.len();
+        assert!(
+            p.iter().chain(&n).all(|s| s.len() == len),
+            "irradiance_into: slices of different lengths"
+        );
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above); the function is otherwise safe.
+                unsafe { irradiance_avx2(self, p, n, e) };
+                return;
             }
         }
-        e * self.light_level
+        irradiance_generic(self, p, n, e);
+    }
+}
+
+/// [`irradiance_generic`] compiled for AVX2: wider vectors only, bit-identical values.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn irradiance_avx2(l: &Lighting, p: [&[f32]; 3], n: [&[f32]; 3], e: &mut [f32]) {
+    irradiance_generic(l, p, n, e);
+}
+
+/// Ambient plus each light's Lambertian term with inverse-square fall-off, `power·cos θ / r²` =
+/// `power·(d·n) / r³`, light by light over all points, so that the compiler vectorises the points.
+#[inline(always)]
+fn irradiance_generic(l: &Lighting, p: [&[f32]; 3], n: [&[f32]; 3], e: &mut [f32]) {
+    e.fill(l.ambient);
+    for light in &l.lights {
+        let (lx, ly, lz) = (
+            light.pos[0] as f32,
+            light.pos[1] as f32,
+            light.pos[2] as f32,
+        );
+        let points = p[0].iter().zip(p[1]).zip(p[2]);
+        let normals = n[0].iter().zip(n[1]).zip(n[2]);
+        for ((((&x, &y), &z), ((&nx, &ny), &nz)), e) in points.zip(normals).zip(e.iter_mut()) {
+            let (dx, dy, dz) = (lx - x, ly - y, lz - z);
+            let r2 = dx * dx + dy * dy + dz * dz;
+            let c = (dx * nx + dy * ny + dz * nz).max(0.0);
+            *e += light.power * (c / (r2 * r2.sqrt()));
+        }
+    }
+    for e in e.iter_mut() {
+        *e *= l.light_level;
     }
 }
