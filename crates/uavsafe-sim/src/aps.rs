@@ -101,7 +101,9 @@ impl ApsSensor {
                 // one normal of the summed variance: one draw instead of two.
                 let n: f64 = StandardNormal.sample(&mut self.rng);
                 let v = e + (e + read_var).sqrt() * n;
-                px[k] = (v * to_dn).round().clamp(0.0, 255.0) as u8;
+                // Rounded to the nearest DN: for v ≥ 0 the truncation of v + ½ (the conversion
+                // truncates), without `round`'s libm call; below zero both give 0.
+                px[k] = (v * to_dn + 0.5).clamp(0.0, 255.0) as u8;
             }
         }
         self.acc.iter_mut().for_each(|a| *a = [0.0; 3]);

@@ -55,6 +55,9 @@ pub struct DvsSimulator {
     c_off: Vec<f32>,
     reference: Vec<f32>,
     last_log: Vec<f32>,
+    /// The log intensity of the image before the last, once [`DvsSimulator::step`] has swapped
+    /// it with `last_log`'s new values.
+    next_log: Vec<f32>,
     last_event_us: Vec<i64>,
     last_t_us: i64,
     started: bool,
@@ -85,6 +88,7 @@ impl DvsSimulator {
             c_off,
             reference: vec![0.0; n],
             last_log: vec![0.0; n],
+            next_log: vec![0.0; n],
             last_event_us: vec![i64::MIN / 2; n],
             last_t_us: 0,
             started: false,
@@ -105,11 +109,8 @@ impl DvsSimulator {
         assert_eq!(intensity.len(), self.width * self.height, "image size");
         let eps = self.cfg.log_eps as f32;
         if !self.started {
-            for (i, &v) in intensity.iter().enumerate() {
-                let l = (v.max(0.0) + eps).ln();
-                self.reference[i] = l;
-                self.last_log[i] = l;
-            }
+            log_intensity_into(intensity, eps, &mut self.reference);
+            self.last_log.copy_from_slice(&self.reference);
             self.last_t_us = t_us;
             self.started = true;
             return;
@@ -122,11 +123,15 @@ impl DvsSimulator {
         let refr = self.cfg.refractory_us;
         let ev = &mut self.scratch;
         ev.clear();
-        for (i, &v) in intensity.iter().enumerate() {
-            let l1 = (v.max(0.0) + eps).ln();
-            let l0 = self.last_log[i];
-            self.last_log[i] = l1;
+        // The new log intensities in lanes, then the pixels whose level crossed a threshold.
+        log_intensity_into(intensity, eps, &mut self.next_log);
+        std::mem::swap(&mut self.last_log, &mut self.next_log);
+        for i in 0..intensity.len() {
+            let (l0, l1) = (self.next_log[i], self.last_log[i]);
             let mut r = self.reference[i];
+            if l1 - r < self.c_on[i] && r - l1 < self.c_off[i] {
+                continue;
+            }
             let slope = l1 - l0;
             if slope > 0.0 {
                 let c = self.c_on[i];
@@ -185,6 +190,59 @@ impl DvsSimulator {
     }
 }
 
+/// `ln(max(v, 0) + eps)` of every pixel into `out`, in lanes ([`ln`]), 8 wide where the CPU has
+/// AVX2, with the same values on every CPU.
+fn log_intensity_into(intensity: &[f32], eps: f32, out: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above); the function is otherwise safe.
+            unsafe { log_intensity_avx2(intensity, eps, out) };
+            return;
+        }
+    }
+    log_intensity_generic(intensity, eps, out);
+}
+
+/// [`log_intensity_generic`] compiled for AVX2: wider vectors only, bit-identical values.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn log_intensity_avx2(intensity: &[f32], eps: f32, out: &mut [f32]) {
+    log_intensity_generic(intensity, eps, out);
+}
+
+#[inline(always)]
+fn log_intensity_generic(intensity: &[f32], eps: f32, out: &mut [f32]) {
+    for (o, &v) in out.iter_mut().zip(intensity) {
+        *o = ln(v.max(0.0) + eps);
+    }
+}
+
+/// The natural logarithm of a positive, normal, finite `x`, within one unit in the last place:
+/// the reduction and polynomial of musl's `logf` (x = 2^k·m with m in [√½, √2), then
+/// ln m = f − f²/2 + s·(f²/2 + R(s²)) with f = m − 1, s = f / (2 + f)). Unlike the libm call, plain
+/// arithmetic the compiler vectorises, and the same on every platform.
+#[inline(always)]
+fn ln(x: f32) -> f32 {
+    const LN2_HI: f32 = 0.693_138_1;
+    const LN2_LO: f32 = 9.058_001e-6;
+    const LG1: f32 = 0.666_666_6;
+    const LG2: f32 = 0.400_009_72;
+    const LG3: f32 = 0.284_987_87;
+    const LG4: f32 = 0.242_790_79;
+    // Shift the exponent so that the mantissa lands in [√½, √2).
+    let ix = x.to_bits().wrapping_add(0x3f80_0000 - 0x3f35_04f3);
+    let k = ((ix >> 23) as i32 - 0x7f) as f32;
+    let m = f32::from_bits((ix & 0x007f_ffff) + 0x3f35_04f3);
+    let f = m - 1.0;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let w = z * z;
+    let r = z * (LG1 + w * LG3) + w * (LG2 + w * LG4);
+    let hfsq = 0.5 * f * f;
+    s * (hfsq + r) + k * LN2_LO - hfsq + f + k * LN2_HI
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -197,6 +255,31 @@ mod tests {
             leak_hz: 0.0,
             refractory_us: 0,
             ..DvsConfig::default()
+        }
+    }
+
+    #[test]
+    fn ln_is_the_logarithm_within_an_ulp() {
+        // Every 97th f32 from the DVS's floor (eps) to far above full scale, and powers of two.
+        let (mut x, mut worst) = (0.001f32, 0.0f64);
+        while x < 1e4 {
+            let want = (x as f64).ln();
+            let ulp = ((want as f32).abs().max(f32::MIN_POSITIVE) as f64) * f32::EPSILON as f64;
+            worst = worst.max((ln(x) as f64 - want).abs() / ulp);
+            x = f32::from_bits(x.to_bits() + 97);
+        }
+        assert!(worst <= 1.0, "{worst} ulp");
+        for e in -10..14 {
+            let p = 2f32.powi(e);
+            assert!((ln(p) as f64 - (p as f64).ln()).abs() <= 1e-6 * (e as f64).abs().max(1.0));
+        }
+        assert_eq!(ln(1.0), 0.0);
+        // The lanes and one pixel at a time agree to the bit.
+        let v: Vec<f32> = (0..1000).map(|i| i as f32 * 0.0013 - 0.1).collect();
+        let mut a = vec![0.0; v.len()];
+        log_intensity_into(&v, 0.005, &mut a);
+        for (a, &v) in a.iter().zip(&v) {
+            assert_eq!(a.to_bits(), ln(v.max(0.0) + 0.005).to_bits());
         }
     }
 

@@ -79,6 +79,10 @@ pub struct Renderer {
     tiles_y: usize,
 }
 
+/// A primitive binned to a tile: its nearest camera depth, itself, and the rows (top, bottom)
+/// of its screen rectangle.
+type Binned = (f64, Prim, [f64; 2]);
+
 #[derive(Clone, Copy)]
 enum Prim {
     Box(usize),
@@ -199,11 +203,11 @@ impl Renderer {
         (tx0, ty0, tx1, ty1)
     }
 
-    fn bin(&self, lists: &mut [Vec<(f64, Prim)>], rect: [f64; 4], z: f64, p: Prim) {
+    fn bin(&self, lists: &mut [Vec<Binned>], rect: [f64; 4], z: f64, p: Prim) {
         let (tx0, ty0, tx1, ty1) = self.tile_range(rect);
         for ty in ty0..=ty1 {
             for tx in tx0..=tx1 {
-                lists[ty * self.tiles_x + tx].push((z, p));
+                lists[ty * self.tiles_x + tx].push((z, p, [rect[1], rect[3]]));
             }
         }
     }
@@ -228,13 +232,8 @@ impl Renderer {
     }
 
     /// The primitives that can cover each 16×16 tile, nearest camera depth first.
-    fn tile_lists(
-        &self,
-        world: &World,
-        pose: &DronePose,
-        person: &[Capsule],
-    ) -> Vec<Vec<(f64, Prim)>> {
-        let mut lists: Vec<Vec<(f64, Prim)>> = vec![Vec::new(); self.tiles_x * self.tiles_y];
+    fn tile_lists(&self, world: &World, pose: &DronePose, person: &[Capsule]) -> Vec<Vec<Binned>> {
+        let mut lists: Vec<Vec<Binned>> = vec![Vec::new(); self.tiles_x * self.tiles_y];
         for (i, b) in world.boxes.iter().enumerate() {
             if let Some((r, z)) = self.screen_rect(pose, b.aabb.min, b.aabb.max) {
                 self.bin(&mut lists, r, z, Prim::Box(i));
@@ -257,22 +256,24 @@ impl Renderer {
     /// tested against all the span's rays at once, branch-free, so that the compiler vectorises
     /// the lanes; the walk through `list` (nearest camera depth first) stops at the first
     /// primitive behind every ray's current hit, since no point of it can come nearer (a ray's
-    /// distance is at least the camera depth it reaches).
+    /// distance is at least the camera depth it reaches), and skips those whose screen rectangle
+    /// misses the pixel row whose centre is at `row`.
     fn trace_span(
         world: &World,
         person: &[Capsule],
-        list: &[(f64, Prim)],
+        list: &[Binned],
         pose: &DronePose,
+        row: f64,
         rays: &[V3],
     ) -> Span {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2 (checked just above); the function is otherwise safe.
-                return unsafe { trace_span_avx2(world, person, list, pose, rays) };
+                return unsafe { trace_span_avx2(world, person, list, pose, row, rays) };
             }
         }
-        trace_span_generic(world, person, list, pose, rays)
+        trace_span_generic(world, person, list, pose, row, rays)
     }
     /// Renders `world` and the `person` capsules seen from `pose` into `out` (resized as needed).
     pub fn render(&self, world: &World, pose: &DronePose, person: &[Capsule], out: &mut Image) {
@@ -344,7 +345,7 @@ impl Renderer {
         world: &World,
         pose: &DronePose,
         person: &[Capsule],
-        lists: &[Vec<(f64, Prim)>],
+        lists: &[Vec<Binned>],
         filter: Option<&[bool]>,
         v: usize,
         pts: &mut RowPoints,
@@ -365,41 +366,13 @@ impl Renderer {
                 person,
                 &lists[row_tiles + tx],
                 pose,
+                v as f64 + 0.5,
                 &self.rays[v * w + u0..v * w + u1],
             );
-            for (l, u) in (u0..u1).enumerate() {
-                let d = [span.d[0][l], span.d[1][l], span.d[2][l]];
-                let best = span.t[l];
-                let x = add(o, scale(d, best));
-                let (what, axis) = match span.hit(l) {
-                    Surface::Person(i) => {
-                        let n = person[i].normal(x);
-                        pts.push(u, PERSON, person[i].colour, x, n, [0.0; 6]);
-                        continue;
-                    }
-                    Surface::Box(i, axis) => (world.boxes[i].material, axis),
-                    Surface::Room(surface, axis) => (world.room_materials[surface], axis),
-                };
-                row_min = row_min.min(best);
-                let mut n = [0.0; 3];
-                n[axis] = -d[axis].signum();
-                // The face's coordinates, and what the pixel's footprint on it needs
-                // ([`RowPoints::footprints`]): the width of its cone of rays where it meets the
-                // face, and the ray's components along the normal and the face's axes.
-                let (a, b) = match axis {
-                    2 => (0, 1),
-                    0 => (1, 2),
-                    _ => (0, 2),
-                };
-                let spread = if self.filter_textures {
-                    self.cone[v * w + u] * best
-                } else {
-                    0.0
-                };
-                let albedo = world.materials[what].albedo;
-                let tex = [x[a], x[b], spread, d[axis], d[a], d[b]];
-                pts.push(u, what as u32, albedo, x, n, tex);
-            }
+            let cone = self
+                .filter_textures
+                .then(|| &self.cone[v * w + u0..v * w + u1]);
+            row_min = row_min.min(pts.push_span(&span, u0, u1 - u0, o, cone, world, person));
         }
         row_min
     }
@@ -421,14 +394,14 @@ impl Renderer {
         }
         let lists = self.tile_lists(world, pose, person);
         for (ti, list) in lists.iter().enumerate() {
-            if !list.iter().any(|(_, p)| matches!(p, Prim::Person(_))) {
+            if !list.iter().any(|(_, p, _)| matches!(p, Prim::Person(_))) {
                 continue;
             }
             let (tx, ty) = (ti % self.tiles_x, ti / self.tiles_x);
             let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
             for v in ty * TILE..((ty + 1) * TILE).min(h) {
                 let rays = &self.rays[v * w + u0..v * w + u1];
-                let span = Self::trace_span(world, person, list, pose, rays);
+                let span = Self::trace_span(world, person, list, pose, v as f64 + 0.5, rays);
                 for (l, m) in mask[v * w + u0..v * w + u1].iter_mut().enumerate() {
                     *m = matches!(span.hit(l), Surface::Person(_)) as u8;
                 }
@@ -444,11 +417,12 @@ impl Renderer {
 fn trace_span_avx2(
     world: &World,
     person: &[Capsule],
-    list: &[(f64, Prim)],
+    list: &[Binned],
     pose: &DronePose,
+    row: f64,
     rays: &[V3],
 ) -> Span {
-    trace_span_generic(world, person, list, pose, rays)
+    trace_span_generic(world, person, list, pose, row, rays)
 }
 
 /// See [`Renderer::trace_span`].
@@ -456,16 +430,21 @@ fn trace_span_avx2(
 fn trace_span_generic(
     world: &World,
     person: &[Capsule],
-    list: &[(f64, Prim)],
+    list: &[Binned],
     pose: &DronePose,
+    row: f64,
     rays: &[V3],
 ) -> Span {
     let o = pose.pos;
     let mut s = Span::leaving_room(world, pose, rays);
     let mut far = s.farthest();
-    for &(z, p) in list {
+    for &(z, p, rows) in list {
         if z > far {
             break;
+        }
+        // The primitive's screen rectangle may cover the tile but not this row.
+        if row < rows[0] - 1.0 || row > rows[1] + 1.0 {
+            continue;
         }
         match p {
             Prim::Box(i) => {
@@ -502,10 +481,10 @@ struct Span {
 
 /// What a ray of a [`Span`] hits first.
 enum Surface {
-    /// The hall's surface (0 floor, 1 ceiling, 2 wall) and the axis of its normal.
-    Room(usize, usize),
-    /// A box of [`World::boxes`] and the axis of the face's normal.
-    Box(usize, usize),
+    /// The hall's surface (0 floor, 1 ceiling, 2 wall).
+    Room(usize),
+    /// A box of [`World::boxes`].
+    Box(usize),
     /// A capsule of the person.
     Person(usize),
 }
@@ -523,10 +502,11 @@ impl Span {
 
     fn hit(&self, lane: usize) -> Surface {
         let c = self.code[lane];
-        let (i, axis) = (((c & !(3 << 62)) >> 2) as usize, (c & 3) as usize);
+        // The face's axis, in the low two bits, is read in lanes by `RowPoints::push_span`.
+        let i = ((c & !(3 << 62)) >> 2) as usize;
         match (c >> 62) & 3 {
-            0 | 1 => Surface::Room(i, axis),
-            2 => Surface::Box(i, axis),
+            0 | 1 => Surface::Room(i),
+            2 => Surface::Box(i),
             _ => Surface::Person(i),
         }
     }
@@ -619,7 +599,7 @@ const PERSON: u32 = u32::MAX;
 
 /// One row's visible surface points between the passes of [`Renderer::render_impl`], one entry
 /// per rendered pixel, field by field so that the shading passes run in lanes. The fields keep
-/// the length of the longest row seen; the first `len` entries are the row's.
+/// the length of the longest row seen, plus a span; the first `len` entries are the row's.
 #[derive(Default)]
 struct RowPoints {
     /// Entries of this row.
@@ -654,6 +634,7 @@ impl RowPoints {
     /// Empties the row for one of `width` pixels.
     fn clear(&mut self, width: usize) {
         self.len = 0;
+        let width = width + TILE;
         if self.col.len() < width {
             self.col.resize(width, 0);
             self.what.resize(width, 0);
@@ -670,20 +651,100 @@ impl RowPoints {
         }
     }
 
-    #[inline(always)]
-    fn push(&mut self, col: usize, what: u32, base: [f32; 3], p: V3, n: V3, tex: [f64; 6]) {
-        let i = self.len;
-        self.col[i] = col as u32;
-        self.what[i] = what;
-        self.base[i] = base;
+    /// Appends the first `n` lanes of `span` (the pixels from column `u0` on; `cone`, the spread
+    /// of their cones of rays, where textures are filtered) and returns the smallest background
+    /// depth among them. The positions, normals and face coordinates are taken in lanes: a ray's
+    /// face axis (in its hit code) picks the components by selection, not by indexing.
+    #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+    fn push_span(
+        &mut self,
+        span: &Span,
+        u0: usize,
+        n: usize,
+        o: V3,
+        cone: Option<&[f64]>,
+        world: &World,
+        person: &[Capsule],
+    ) -> f64 {
+        let mut x = [[0.0f32; TILE]; 3];
+        let mut nrm = [[0.0f32; TILE]; 3];
+        let mut tex = [[0.0f32; TILE]; 6];
+        for l in 0..TILE {
+            let t = span.t[l];
+            let d = [span.d[0][l], span.d[1][l], span.d[2][l]];
+            let p = [o[0] + d[0] * t, o[1] + d[1] * t, o[2] + d[2] * t];
+            let axis = span.code[l] & 3;
+            let (on0, on1) = (axis == 0, axis == 1);
+            let on2 = !on0 & !on1;
+            // Face axes (a, b): (1, 2) facing x, (0, 2) facing y, (0, 1) facing z.
+            let pick = |v: [f64; 3], c0: bool, c1: bool| {
+                if c0 {
+                    v[0]
+                } else if c1 {
+                    v[1]
+                } else {
+                    v[2]
+                }
+            };
+            let dn = pick(d, on0, on1);
+            let (ua, da) = if on0 { (p[1], d[1]) } else { (p[0], d[0]) };
+            let (vb, db) = if on2 { (p[1], d[1]) } else { (p[2], d[2]) };
+            for c in 0..3 {
+                x[c][l] = p[c] as f32;
+                // The face looks back along the ray: −signum(d) on its axis.
+                let facing = [on0, on1, on2][c];
+                nrm[c][l] = if facing {
+                    -(1.0f64.copysign(d[c])) as f32
+                } else {
+                    0.0
+                };
+            }
+            let spread = cone.map_or(0.0, |c| c[l.min(n - 1)] * t);
+            tex[0][l] = ua as f32;
+            tex[1][l] = vb as f32;
+            tex[2][l] = spread as f32;
+            tex[3][l] = dn as f32;
+            tex[4][l] = da as f32;
+            tex[5][l] = db as f32;
+        }
+        // All the lanes go in (the fields have a span's room past the row), so that the copies
+        // have a fixed length; those past `n` are overwritten by the next span or left unread.
+        let at = self.len;
+        let r = at..at + TILE;
         for c in 0..3 {
-            self.p[c][i] = p[c] as f32;
-            self.n[c][i] = n[c] as f32;
+            self.p[c][r.clone()].copy_from_slice(&x[c]);
+            self.n[c][r.clone()].copy_from_slice(&nrm[c]);
         }
-        for (v, t) in self.tex.iter_mut().zip(tex) {
-            v[i] = t as f32;
+        for (dst, src) in self.tex.iter_mut().zip(&tex) {
+            dst[r.clone()].copy_from_slice(src);
         }
-        self.len = i + 1;
+        let mut nearest = f64::INFINITY;
+        for l in 0..n {
+            let i = at + l;
+            self.col[i] = (u0 + l) as u32;
+            let m = match span.hit(l) {
+                Surface::Person(j) => {
+                    let d = [span.d[0][l], span.d[1][l], span.d[2][l]];
+                    let normal = person[j].normal(add(o, scale(d, span.t[l])));
+                    for c in 0..3 {
+                        self.n[c][i] = normal[c] as f32;
+                    }
+                    for t in &mut self.tex {
+                        t[i] = 0.0;
+                    }
+                    self.what[i] = PERSON;
+                    self.base[i] = person[j].colour;
+                    continue;
+                }
+                Surface::Box(j) => world.boxes[j].material,
+                Surface::Room(surface) => world.room_materials[surface],
+            };
+            nearest = nearest.min(span.t[l]);
+            self.what[i] = m as u32;
+            self.base[i] = world.materials[m].albedo;
+        }
+        self.len = at + n;
+        nearest
     }
 
     /// The footprint of each pixel on its face from the cone's width `s` and the ray's components
@@ -843,8 +904,9 @@ mod tests {
                 let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
                 let list = &lists[(v / TILE) * r.tiles_x + tx];
                 let rays = &r.rays[v * w + u0..v * w + u1];
-                let a = Renderer::trace_span(&world, &body, list, &pose, rays);
-                let b = trace_span_generic(&world, &body, list, &pose, rays);
+                let row = v as f64 + 0.5;
+                let a = Renderer::trace_span(&world, &body, list, &pose, row, rays);
+                let b = trace_span_generic(&world, &body, list, &pose, row, rays);
                 for l in 0..u1 - u0 {
                     assert_eq!((a.t[l].to_bits(), a.code[l]), (b.t[l].to_bits(), b.code[l]));
                     people += matches!(a.hit(l), Surface::Person(_)) as usize;
