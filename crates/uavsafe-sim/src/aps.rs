@@ -3,11 +3,11 @@
 //! frame) from the acquisition's conditions.
 
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use uavsafe_sensors::{Frame, PixelFormat};
 
 use crate::condition::Condition;
+use crate::lanes::standard_normals_into;
 use crate::render::Image;
 
 /// Parameters of the APS model.
@@ -45,6 +45,9 @@ pub struct ApsSensor {
     acc_s: f64,
     last: Option<Vec<u8>>,
     rng: ChaCha8Rng,
+    /// One standard normal per pixel and channel of a frame, and the random words they come from.
+    noise: Vec<f32>,
+    bits: Vec<u32>,
     width: usize,
     height: usize,
 }
@@ -58,6 +61,8 @@ impl ApsSensor {
             acc_s: 0.0,
             last: None,
             rng,
+            noise: vec![0.0; width * height * 3],
+            bits: Vec::new(),
             width,
             height,
         }
@@ -93,18 +98,19 @@ impl ApsSensor {
         let gain = self.cfg.full_well_e / self.cfg.full_scale * exposure_s / 0.01;
         let to_dn = 255.0 / self.cfg.full_well_e;
         let read_var = self.cfg.read_noise_e * self.cfg.read_noise_e;
+        // Shot noise (variance e) and read noise are independent normals, so their sum is one
+        // normal of the summed variance: one draw per pixel and channel, all drawn at once.
+        standard_normals_into(&mut self.rng, &mut self.noise, &mut self.bits);
         let mut pixels = vec![0u8; self.width * self.height * 3];
-        for (px, a) in pixels.chunks_exact_mut(3).zip(&self.acc) {
-            for (k, &ch) in [2usize, 1, 0].iter().enumerate() {
-                let e = (a[ch] as f64 * mean * gain).max(0.0);
-                // Shot noise (variance e) and read noise are independent normals, so their sum is
-                // one normal of the summed variance: one draw instead of two.
-                let n: f64 = StandardNormal.sample(&mut self.rng);
-                let v = e + (e + read_var).sqrt() * n;
-                // Rounded to the nearest DN: for v ≥ 0 the truncation of v + ½ (the conversion
-                // truncates), without `round`'s libm call; below zero both give 0.
-                px[k] = (v * to_dn + 0.5).clamp(0.0, 255.0) as u8;
-            }
+        to_dn_into(
+            self.acc.as_flattened(),
+            &self.noise,
+            [(mean * gain) as f32, read_var as f32, to_dn as f32],
+            &mut pixels,
+        );
+        // RGB to the frame's BGR.
+        for px in pixels.chunks_exact_mut(3) {
+            px.swap(0, 2);
         }
         self.acc.iter_mut().for_each(|a| *a = [0.0; 3]);
         self.acc_s = 0.0;
@@ -131,6 +137,44 @@ impl ApsSensor {
     }
 }
 
+/// The digital numbers of one exposure: for each linear level `a` (the exposure's mean image,
+/// R, G, B per pixel) its electrons e = a·k (k = `scale[0]`), plus `z`·√(e + σ²_read) for the
+/// standard normal `z` of that pixel and channel (σ²_read = `scale[1]`), times `scale[2]` DN per
+/// electron, rounded to the nearest DN in 0..=255. In lanes, 8 wide where the CPU has AVX2, with the
+/// same values on every CPU.
+fn to_dn_into(levels: &[f32], noise: &[f32], scale: [f32; 3], out: &mut [u8]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above); the function is otherwise safe.
+            unsafe { to_dn_avx2(levels, noise, scale, out) };
+            return;
+        }
+    }
+    to_dn_generic(levels, noise, scale, out);
+}
+
+/// [`to_dn_generic`] compiled for AVX2: wider vectors only, bit-identical values.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn to_dn_avx2(levels: &[f32], noise: &[f32], scale: [f32; 3], out: &mut [u8]) {
+    to_dn_generic(levels, noise, scale, out);
+}
+
+#[inline(always)]
+fn to_dn_generic(levels: &[f32], noise: &[f32], [k, read_var, to_dn]: [f32; 3], out: &mut [u8]) {
+    for ((o, &a), &z) in out.iter_mut().zip(levels).zip(noise) {
+        let e = (a * k).max(0.0);
+        let v = (e + (e + read_var).sqrt() * z) * to_dn;
+        // Rounded to the nearest DN: for v ≥ 0 the truncation of v + ½; below zero 0. `max` and
+        // `min` also take a NaN to a number.
+        #[allow(clippy::manual_clamp)]
+        let dn = (v + 0.5).max(0.0).min(255.0);
+        // SAFETY: `dn` is a number in [0, 255], so its truncation fits an i32.
+        *o = unsafe { dn.to_int_unchecked::<i32>() } as u8;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -141,6 +185,31 @@ mod tests {
         let mut img = Image::new(64, 48);
         img.rgb.iter_mut().for_each(|p| *p = [v, v, v]);
         img
+    }
+
+    #[test]
+    fn the_avx2_build_gives_the_same_numbers() {
+        // Levels from black to past saturation, with and without noise: the dispatched lanes
+        // and the generic build agree, and a noiseless level lands on its nearest DN.
+        let levels: Vec<f32> = (0..3000).map(|i| i as f32 * 2e-4 - 0.01).collect();
+        let noise: Vec<f32> = (0..3000)
+            .map(|i| ((i * 7919) % 201) as f32 / 50.0 - 2.0)
+            .collect();
+        let scale = [12_000.0, 64.0, 255.0 / 6000.0];
+        let (mut a, mut b) = (vec![0u8; 3000], vec![0u8; 3000]);
+        to_dn_into(&levels, &noise, scale, &mut a);
+        to_dn_generic(&levels, &noise, scale, &mut b);
+        assert_eq!(a, b);
+        to_dn_into(&levels, &vec![0.0; 3000], scale, &mut a);
+        for (&l, &dn) in levels.iter().zip(&a) {
+            let want = (l.max(0.0) as f64 * 12_000.0 * 255.0 / 6000.0)
+                .round()
+                .min(255.0);
+            assert!(
+                (dn as f64 - want).abs() <= 1.0 && (l < 0.0) <= (dn == 0),
+                "{l}: {dn}"
+            );
+        }
     }
 
     #[test]

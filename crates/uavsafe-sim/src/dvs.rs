@@ -10,6 +10,8 @@ use rand_distr::{Distribution, Normal, Poisson};
 use serde::{Deserialize, Serialize};
 use uavsafe_sensors::Event;
 
+use crate::lanes::ln;
+
 /// Parameters of the DVS model.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DvsConfig {
@@ -190,7 +192,7 @@ impl DvsSimulator {
     }
 }
 
-/// `ln(max(v, 0) + eps)` of every pixel into `out`, in lanes ([`ln`]), 8 wide where the CPU has
+/// `ln(max(v, 0) + eps)` of every pixel into `out`, in lanes ([`crate::lanes::ln`]), 8 wide where the CPU has
 /// AVX2, with the same values on every CPU.
 fn log_intensity_into(intensity: &[f32], eps: f32, out: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
@@ -218,31 +220,6 @@ fn log_intensity_generic(intensity: &[f32], eps: f32, out: &mut [f32]) {
     }
 }
 
-/// The natural logarithm of a positive, normal, finite `x`, within one unit in the last place:
-/// the reduction and polynomial of musl's `logf` (x = 2^k·m with m in [√½, √2), then
-/// ln m = f − f²/2 + s·(f²/2 + R(s²)) with f = m − 1, s = f / (2 + f)). Unlike the libm call, plain
-/// arithmetic the compiler vectorises, and the same on every platform.
-#[inline(always)]
-fn ln(x: f32) -> f32 {
-    const LN2_HI: f32 = 0.693_138_1;
-    const LN2_LO: f32 = 9.058_001e-6;
-    const LG1: f32 = 0.666_666_6;
-    const LG2: f32 = 0.400_009_72;
-    const LG3: f32 = 0.284_987_87;
-    const LG4: f32 = 0.242_790_79;
-    // Shift the exponent so that the mantissa lands in [√½, √2).
-    let ix = x.to_bits().wrapping_add(0x3f80_0000 - 0x3f35_04f3);
-    let k = ((ix >> 23) as i32 - 0x7f) as f32;
-    let m = f32::from_bits((ix & 0x007f_ffff) + 0x3f35_04f3);
-    let f = m - 1.0;
-    let s = f / (2.0 + f);
-    let z = s * s;
-    let w = z * z;
-    let r = z * (LG1 + w * LG3) + w * (LG2 + w * LG4);
-    let hfsq = 0.5 * f * f;
-    s * (hfsq + r) + k * LN2_LO - hfsq + f + k * LN2_HI
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -259,21 +236,7 @@ mod tests {
     }
 
     #[test]
-    fn ln_is_the_logarithm_within_an_ulp() {
-        // Every 97th f32 from the DVS's floor (eps) to far above full scale, and powers of two.
-        let (mut x, mut worst) = (0.001f32, 0.0f64);
-        while x < 1e4 {
-            let want = (x as f64).ln();
-            let ulp = ((want as f32).abs().max(f32::MIN_POSITIVE) as f64) * f32::EPSILON as f64;
-            worst = worst.max((ln(x) as f64 - want).abs() / ulp);
-            x = f32::from_bits(x.to_bits() + 97);
-        }
-        assert!(worst <= 1.0, "{worst} ulp");
-        for e in -10..14 {
-            let p = 2f32.powi(e);
-            assert!((ln(p) as f64 - (p as f64).ln()).abs() <= 1e-6 * (e as f64).abs().max(1.0));
-        }
-        assert_eq!(ln(1.0), 0.0);
+    fn log_intensities_in_lanes_are_those_of_one_pixel() {
         // The lanes and one pixel at a time agree to the bit.
         let v: Vec<f32> = (0..1000).map(|i| i as f32 * 0.0013 - 0.1).collect();
         let mut a = vec![0.0; v.len()];

@@ -22,6 +22,7 @@ pub mod error;
 pub mod geom;
 pub mod imu;
 pub mod labels;
+pub mod lanes;
 pub mod lens;
 pub mod person;
 pub mod radar_scene;
