@@ -7,7 +7,9 @@
 //! [`view`] (what the camera can see, for the plan), [`drone`] (flight),
 //! [`render`] (ray caster), [`lens`] + [`aps`] (RGB frames), [`dvs`] (events), [`radar_scene`]
 //! (scatterers for `uavsafe_radar`), [`altimeter`], [`imu`], [`labels`], [`acquisition`] (one
-//! recording), [`calibration`] (corner-reflector recording), [`table`] (Table II), [`dataset`].
+//! recording), [`calibration`] (corner-reflector recording), [`table`] (Table II), [`dataset`];
+//! [`lanes`] holds the f32 functions (logarithm, sine, normal draws) that the sensor models
+//! evaluate in vectorised loops.
 
 pub mod acquisition;
 pub mod altimeter;
