@@ -3,8 +3,9 @@
 //!
 //! Speed comes from structure: per-pixel ray directions are precomputed in the body frame; every
 //! box and capsule is projected once per image to a screen rectangle and binned into 16×16 tiles,
-//! sorted by nearest camera depth, so a pixel tests only the few primitives that can cover it and
-//! stops as soon as the nearest remaining one lies behind its current hit; rows run in parallel.
+//! sorted by nearest camera depth, so a tile row's rays test only the few primitives that can
+//! cover them and stop as soon as the nearest remaining one lies behind all their current hits;
+//! rows run in parallel.
 //! Textures are averaged over each pixel's footprint on the surface (its cone of rays), as a
 //! pixel integrates light over its area. The work runs in lanes the compiler vectorises (AVX2
 //! where the CPU has it, with the same values on every CPU): the rays of a tile's row are tested
@@ -885,6 +886,55 @@ mod tests {
         let head = r.project(&pose, [1.5, 4.0, 1.6]).unwrap();
         let i = head[0] as usize + head[1] as usize * 346;
         assert_eq!(img.mask[i], 1);
+    }
+
+    #[test]
+    fn the_lanes_slab_test_is_the_boxes_own() {
+        // Spans of rays from points around and inside a box, against it: each lane's hit (distance
+        // and face) is the one `Aabb::hit` gives that ray alone, with the lane's earlier hit as
+        // the far limit.
+        let b = crate::world::Aabb::new([-0.5, 2.0, 0.2], [0.7, 3.1, 1.9]);
+        let mut hits = 0;
+        for (k, o) in [
+            [0.0, 0.0, 1.0],
+            [2.0, 5.0, 3.0],
+            [0.1, 2.5, 1.0],
+            [-3.0, 2.4, 0.1],
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let mut s = Span::default();
+            for l in 0..TILE {
+                // Aimed over a grid around the box's centre, some rays past its edges.
+                let (i, j) = ((l % 4) as f64 - 1.5, (l / 4) as f64 - 1.5);
+                let aim = [
+                    0.1 + 0.5 * i,
+                    2.55 + 0.1 * (i + j) + 0.01 * k as f64,
+                    1.05 + 0.6 * j,
+                ];
+                let d = normalize(crate::geom::sub(aim, o));
+                for (c, &dc) in d.iter().enumerate() {
+                    s.d[c][l] = dc;
+                    s.inv[c][l] = 1.0 / dc;
+                }
+                s.t[l] = 2.0 + l as f64 * 0.3;
+                s.code[l] = Span::room(2, 0);
+            }
+            let before = (s.t, s.code);
+            s.hit_box(&b, o, Span::prim(7, false));
+            for l in 0..TILE {
+                let inv = [s.inv[0][l], s.inv[1][l], s.inv[2][l]];
+                match b.hit(o, inv, 1e-4, before.0[l]) {
+                    Some((t, axis)) => {
+                        assert_eq!((s.t[l], s.code[l]), (t, Span::prim(7, false) | axis as u64));
+                        hits += 1;
+                    }
+                    None => assert_eq!((s.t[l], s.code[l]), (before.0[l], before.1[l])),
+                }
+            }
+        }
+        assert!(hits > 5, "{hits} hits");
     }
 
     #[test]
