@@ -633,22 +633,35 @@ mod tests {
     }
 
     /// A hovering drone facing a wall and a person standing 4 m ahead: nothing moves.
-    fn still_view() -> Setup {
-        Setup {
+    /// `duration_s` of a hovering drone facing a wall and a standing person, nothing moving, at a
+    /// quarter of the resolution: its statistics and what it wrote.
+    fn run_still_view(duration_s: f64) -> (AcquisitionStats, MemorySink) {
+        let setup = Setup {
             world: scene::build(Background::Wall, 4),
             drone: DroneTrajectory::steady([0.0, 0.0, 1.5], 0.0, 0.0),
             walker: Some(Walker::standing(Subject::get(1), 0.5, 4.0, 0.0)),
             extra_targets: Vec::new(),
-        }
+        };
+        let cfg = SimConfig::quarter_resolution();
+        let mut sink = MemorySink::default();
+        let st = run(
+            "x",
+            &setup,
+            &cfg,
+            &[],
+            duration_s,
+            3,
+            &mut sink,
+            &mut |_| {},
+        )
+        .unwrap();
+        (st, sink)
     }
 
     #[test]
     fn a_recording_that_ends_inside_an_exposure_writes_its_last_frame_once() {
         // 0.97 s at 30 FPS: the 30th frame's 10 ms exposure (966.7–976.7 ms) runs past the end.
-        let setup = still_view();
-        let cfg = SimConfig::quarter_resolution();
-        let mut sink = MemorySink::default();
-        let st = run("x", &setup, &cfg, &[], 0.97, 3, &mut sink, &mut |_| {}).unwrap();
+        let (st, sink) = run_still_view(0.97);
         assert_eq!(st.frames, 30, "{st:?}");
         assert_eq!(sink.frames.len(), 30);
         assert_eq!(sink.labels.len(), 30);
@@ -661,10 +674,7 @@ mod tests {
         // Nothing moves, so no motion asks for renders: the whole image at each exposure's begin
         // and end (the APS integrates between them) and in the 23.3 ms gap at the 60 Hz floor,
         // three a frame at 30 FPS, plus the first image. The label at mid-exposure is geometry.
-        let setup = still_view();
-        let cfg = SimConfig::quarter_resolution();
-        let mut sink = MemorySink::default();
-        let st = run("x", &setup, &cfg, &[], 1.0, 3, &mut sink, &mut |_| {}).unwrap();
+        let (st, sink) = run_still_view(1.0);
         assert_eq!(st.frames, 30);
         assert_eq!(st.renders, 1 + 3 * 30, "{st:?}");
         assert!(sink.labels.iter().all(|l| l.present));

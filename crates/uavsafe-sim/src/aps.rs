@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use uavsafe_sensors::{Frame, PixelFormat};
 
 use crate::condition::Condition;
-use crate::lanes::standard_normals_into;
+use crate::lanes::{standard_normals_into, with_avx2};
 use crate::render::Image;
 
 /// Parameters of the APS model.
@@ -137,28 +137,12 @@ impl ApsSensor {
     }
 }
 
-/// The digital numbers of one exposure: for each linear level `a` (the exposure's mean image,
-/// R, G, B per pixel) its electrons e = a·k (k = `scale[0]`), plus `z`·√(e + σ²_read) for the
-/// standard normal `z` of that pixel and channel (σ²_read = `scale[1]`), times `scale[2]` DN per
-/// electron, rounded to the nearest DN in 0..=255. In lanes, 8 wide where the CPU has AVX2, with the
-/// same values on every CPU.
-fn to_dn_into(levels: &[f32], noise: &[f32], scale: [f32; 3], out: &mut [u8]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above); the function is otherwise safe.
-            unsafe { to_dn_avx2(levels, noise, scale, out) };
-            return;
-        }
-    }
-    to_dn_generic(levels, noise, scale, out);
-}
-
-/// [`to_dn_generic`] compiled for AVX2: wider vectors only, bit-identical values.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn to_dn_avx2(levels: &[f32], noise: &[f32], scale: [f32; 3], out: &mut [u8]) {
-    to_dn_generic(levels, noise, scale, out);
+with_avx2! {
+    /// The digital numbers of one exposure: for each linear level `a` (the exposure's mean image,
+    /// R, G, B per pixel) its electrons e = a·k (k = `scale[0]`), plus `z`·√(e + σ²_read) for the
+    /// standard normal `z` of that pixel and channel (σ²_read = `scale[1]`), times `scale[2]` DN per
+    /// electron, rounded to the nearest DN in 0..=255. In lanes, the same on every CPU.
+    fn to_dn_into(levels: &[f32], noise: &[f32], scale: [f32; 3], out: &mut [u8]) = to_dn_generic;
 }
 
 #[inline(always)]

@@ -10,7 +10,7 @@ use rand_distr::{Distribution, Normal, Poisson};
 use serde::{Deserialize, Serialize};
 use uavsafe_sensors::Event;
 
-use crate::lanes::ln;
+use crate::lanes::{ln, with_avx2};
 
 /// Parameters of the DVS model.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -192,25 +192,10 @@ impl DvsSimulator {
     }
 }
 
-/// `ln(max(v, 0) + eps)` of every pixel into `out`, in lanes ([`crate::lanes::ln`]), 8 wide where the CPU has
-/// AVX2, with the same values on every CPU.
-fn log_intensity_into(intensity: &[f32], eps: f32, out: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above); the function is otherwise safe.
-            unsafe { log_intensity_avx2(intensity, eps, out) };
-            return;
-        }
-    }
-    log_intensity_generic(intensity, eps, out);
-}
-
-/// [`log_intensity_generic`] compiled for AVX2: wider vectors only, bit-identical values.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn log_intensity_avx2(intensity: &[f32], eps: f32, out: &mut [f32]) {
-    log_intensity_generic(intensity, eps, out);
+with_avx2! {
+    /// `ln(max(v, 0) + eps)` of every pixel into `out`, in lanes ([`crate::lanes::ln`]), the same
+    /// on every CPU.
+    fn log_intensity_into(intensity: &[f32], eps: f32, out: &mut [f32]) = log_intensity_generic;
 }
 
 #[inline(always)]

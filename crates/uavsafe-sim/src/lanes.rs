@@ -1,8 +1,34 @@
 //! Elementary f32 functions in plain arithmetic that the compiler vectorises, where the libm
 //! calls would keep a loop scalar (and may differ between platforms): the logarithm, cosine and
-//! sine of a fraction of a turn, and standard normal draws in bulk.
+//! sine of a fraction of a turn, and standard normal draws in bulk; and `with_avx2!`, which gives
+//! such a loop an AVX2 build chosen at run time.
 
 use rand::Rng;
+
+/// Defines `fn $name(args) -> R` that runs `$generic(args)` compiled for AVX2 where the CPU has
+/// it, else as built. The AVX2 build has wider vectors only (Rust does not contract `a * b + c`
+/// into FMAs), so both give the same values: a recording does not depend on the CPU. `$generic`
+/// is `#[inline(always)]`, so that its body is compiled inside each build.
+macro_rules! with_avx2 {
+    ($(#[$attr:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? = $generic:path;) => {
+        $(#[$attr])*
+        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                fn avx2($($arg: $ty),*) $(-> $ret)? {
+                    $generic($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2 (checked just above); `avx2` is otherwise safe.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $generic($($arg),*)
+        }
+    };
+}
+pub(crate) use with_avx2;
 
 /// The natural logarithm of a positive, normal, finite `x`, within one unit in the last place:
 /// the reduction and polynomial of musl's `logf` (x = 2^k·m with m in [√½, √2), then
@@ -59,22 +85,11 @@ pub fn standard_normals_into(rng: &mut impl Rng, out: &mut [f32], bits: &mut Vec
     let half = out.len().div_ceil(2);
     bits.resize(2 * half, 0);
     rng.fill(&mut bits[..]);
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above); the function is otherwise safe.
-            unsafe { box_muller_avx2(bits, out) };
-            return;
-        }
-    }
-    box_muller_generic(bits, out);
+    box_muller_lanes(bits, out);
 }
 
-/// [`box_muller_generic`] compiled for AVX2: wider vectors only, bit-identical values.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn box_muller_avx2(bits: &[u32], out: &mut [f32]) {
-    box_muller_generic(bits, out);
+with_avx2! {
+    fn box_muller_lanes(bits: &[u32], out: &mut [f32]) = box_muller_generic;
 }
 
 /// The transform of [`standard_normals_into`]: words `bits[i]` and `bits[half + i]` give

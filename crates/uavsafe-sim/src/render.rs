@@ -16,6 +16,7 @@ use uavsafe_sensors::camera::{Intrinsics, Mount};
 
 use crate::drone::DronePose;
 use crate::geom::{V3, add, dot, normalize, scale};
+use crate::lanes::with_avx2;
 use crate::person::Capsule;
 use crate::world::{Lighting, World};
 
@@ -252,30 +253,6 @@ impl Renderer {
         lists
     }
 
-    /// The nearest surface along each ray of a span of up to [`TILE`] pixels of one row in one
-    /// tile (`rays`, body frame), among the hall and the tile's primitives `list`. The boxes are
-    /// tested against all the span's rays at once, branch-free, so that the compiler vectorises
-    /// the lanes; the walk through `list` (nearest camera depth first) stops at the first
-    /// primitive behind every ray's current hit, since no point of it can come nearer (a ray's
-    /// distance is at least the camera depth it reaches), and skips those whose screen rectangle
-    /// misses the pixel row whose centre is at `row`.
-    fn trace_span(
-        world: &World,
-        person: &[Capsule],
-        list: &[Binned],
-        pose: &DronePose,
-        row: f64,
-        rays: &[V3],
-    ) -> Span {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above); the function is otherwise safe.
-                return unsafe { trace_span_avx2(world, person, list, pose, row, rays) };
-            }
-        }
-        trace_span_generic(world, person, list, pose, row, rays)
-    }
     /// Renders `world` and the `person` capsules seen from `pose` into `out` (resized as needed).
     pub fn render(&self, world: &World, pose: &DronePose, person: &[Capsule], out: &mut Image) {
         let (w, h) = self.size();
@@ -362,7 +339,7 @@ impl Renderer {
                 continue;
             }
             let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
-            let span = Self::trace_span(
+            let span = trace_span(
                 world,
                 person,
                 &lists[row_tiles + tx],
@@ -402,7 +379,7 @@ impl Renderer {
             let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
             for v in ty * TILE..((ty + 1) * TILE).min(h) {
                 let rays = &self.rays[v * w + u0..v * w + u1];
-                let span = Self::trace_span(world, person, list, pose, v as f64 + 0.5, rays);
+                let span = trace_span(world, person, list, pose, v as f64 + 0.5, rays);
                 for (l, m) in mask[v * w + u0..v * w + u1].iter_mut().enumerate() {
                     *m = matches!(span.hit(l), Surface::Person(_)) as u8;
                 }
@@ -411,22 +388,25 @@ impl Renderer {
     }
 }
 
-/// [`trace_span_generic`] compiled for AVX2: wider vectors only (no FMA contraction in Rust), so
-/// the hits are bit-identical.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn trace_span_avx2(
-    world: &World,
-    person: &[Capsule],
-    list: &[Binned],
-    pose: &DronePose,
-    row: f64,
-    rays: &[V3],
-) -> Span {
-    trace_span_generic(world, person, list, pose, row, rays)
+with_avx2! {
+    /// The nearest surface along each ray of a span of up to [`TILE`] pixels of one row in one
+    /// tile (`rays`, body frame), among the hall and the tile's primitives `list`. The boxes are
+    /// tested against all the span's rays at once, branch-free, so that the compiler vectorises
+    /// the lanes; the walk through `list` (nearest camera depth first) stops at the first
+    /// primitive behind every ray's current hit, since no point of it can come nearer (a ray's
+    /// distance is at least the camera depth it reaches), and skips those whose screen rectangle
+    /// misses the pixel row whose centre is at `row`.
+    fn trace_span(
+        world: &World,
+        person: &[Capsule],
+        list: &[Binned],
+        pose: &DronePose,
+        row: f64,
+        rays: &[V3],
+    ) -> Span = trace_span_generic;
 }
 
-/// See [`Renderer::trace_span`].
+/// See [`trace_span`].
 #[inline(always)]
 fn trace_span_generic(
     world: &World,
@@ -469,7 +449,7 @@ fn trace_span_generic(
     s
 }
 
-/// The rays of a span of one row in one tile ([`Renderer::trace_span`]), lane by lane: their
+/// The rays of a span of one row in one tile ([`trace_span`]), lane by lane: their
 /// directions, and the distance to and the code of the nearest surface found so far.
 #[derive(Default)]
 struct Span {
@@ -627,8 +607,10 @@ struct RowPoints {
     /// points gathered in that order: `tex`'s first four, then their factors.
     order: Vec<u32>,
     gathered: [Vec<f32>; 5],
-    /// The row's materials, and where each one's points begin in `order`.
+    /// The row's materials, with each one's count of points, then where they begin in `order`;
+    /// and each point's index into `materials`.
     materials: Vec<(u32, usize)>,
+    slot: Vec<u32>,
 }
 
 impl RowPoints {
@@ -646,6 +628,7 @@ impl RowPoints {
             self.k.resize(width, 0.0);
             self.e.resize(width, 0.0);
             self.order.resize(width, 0);
+            self.slot.resize(width, 0);
             for g in &mut self.gathered {
                 g.resize(width, 0.0);
             }
@@ -775,7 +758,7 @@ impl RowPoints {
         // Counting sort of the points by material: count each one's points, then place them.
         self.materials.clear();
         let mut slot = usize::MAX;
-        for &m in &self.what[..n] {
+        for (i, &m) in self.what[..n].iter().enumerate() {
             if slot >= self.materials.len() || self.materials[slot].0 != m {
                 slot = match self.materials.iter().position(|&(x, _)| x == m) {
                     Some(j) => j,
@@ -786,6 +769,7 @@ impl RowPoints {
                 };
             }
             self.materials[slot].1 += 1;
+            self.slot[i] = slot as u32;
         }
         if let [(m, _)] = self.materials[..]
             && m != PERSON
@@ -810,23 +794,17 @@ impl RowPoints {
     /// back.
     fn shade_gathered(&mut self, world: &World) {
         let n = self.len;
-        let mut begin = 0;
+        // Each material's count becomes where its points end; placing the points from the last
+        // one back moves it to where they begin.
+        let mut end = 0;
         for (_, c) in &mut self.materials {
-            (*c, begin) = (begin, begin + *c);
+            end += *c;
+            *c = end;
         }
-        let mut next: Vec<usize> = Vec::new();
-        next.extend(self.materials.iter().map(|&(_, b)| b));
-        let mut slot = usize::MAX;
-        for (i, &m) in self.what[..n].iter().enumerate() {
-            if slot >= self.materials.len() || self.materials[slot].0 != m {
-                slot = self
-                    .materials
-                    .iter()
-                    .position(|&(x, _)| x == m)
-                    .expect("counted");
-            }
-            self.order[next[slot]] = i as u32;
-            next[slot] += 1;
+        for i in (0..n).rev() {
+            let at = &mut self.materials[self.slot[i] as usize].1;
+            *at -= 1;
+            self.order[*at] = i as u32;
         }
         for (g, t) in self.gathered.iter_mut().zip(&self.tex[..4]) {
             for (g, &i) in g.iter_mut().zip(&self.order[..n]) {
@@ -937,14 +915,20 @@ mod tests {
         assert!(hits > 5, "{hits} hits");
     }
 
+    /// Racks of boxes seen from a drone between them, at full resolution.
+    fn aisles_view() -> (World, Renderer, DronePose) {
+        let world = crate::scene::build(crate::scene::Background::Aisles, 4);
+        let r = Renderer::new(Intrinsics::default(), Mount::default());
+        let pose = DroneTrajectory::steady([0.1, 0.3, 1.7], 0.05, 0.0).pose(0.0);
+        (world, r, pose)
+    }
+
     #[test]
     fn the_avx2_build_traces_the_same_hits() {
         // Every span of a view with racks and the person: the dispatched tracer (AVX2 where the
         // CPU has it) and the generic build agree to the bit, so recordings do not depend on the
         // CPU.
-        let world = crate::scene::build(crate::scene::Background::Aisles, 4);
-        let r = Renderer::new(Intrinsics::default(), Mount::default());
-        let pose = DroneTrajectory::steady([0.1, 0.3, 1.7], 0.05, 0.0).pose(0.0);
+        let (world, r, pose) = aisles_view();
         let body = Walker::standing(Subject::get(3), 0.5, 4.0, 0.7).body(0.0);
         let lists = r.tile_lists(&world, &pose, &body);
         let (w, h) = r.size();
@@ -955,7 +939,7 @@ mod tests {
                 let list = &lists[(v / TILE) * r.tiles_x + tx];
                 let rays = &r.rays[v * w + u0..v * w + u1];
                 let row = v as f64 + 0.5;
-                let a = Renderer::trace_span(&world, &body, list, &pose, row, rays);
+                let a = trace_span(&world, &body, list, &pose, row, rays);
                 let b = trace_span_generic(&world, &body, list, &pose, row, rays);
                 for l in 0..u1 - u0 {
                     assert_eq!((a.t[l].to_bits(), a.code[l]), (b.t[l].to_bits(), b.code[l]));
@@ -968,9 +952,7 @@ mod tests {
 
     #[test]
     fn person_mask_is_the_rendered_mask() {
-        let world = crate::scene::build(crate::scene::Background::Aisles, 4);
-        let r = Renderer::new(Intrinsics::default(), Mount::default());
-        let pose = DroneTrajectory::steady([0.1, 0.3, 1.7], 0.05, 0.0).pose(0.0);
+        let (world, r, pose) = aisles_view();
         let mut img = Image::new(1, 1);
         let mut mask = Vec::new();
         let mut covered = 0;

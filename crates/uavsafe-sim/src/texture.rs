@@ -4,6 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::lanes::with_avx2;
+
 /// How the albedo of a material varies over its surface.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Pattern {
@@ -87,24 +89,13 @@ impl Material {
             u.len() == n && v.len() == n && wu.len() == n && wv.len() == n,
             "shade_into: slices of different lengths"
         );
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above); the function is otherwise safe.
-                unsafe { shade_avx2(self, u, v, wu, wv, k) };
-                return;
-            }
-        }
-        shade_generic(self, u, v, wu, wv, k);
+        shade_lanes(self, u, v, wu, wv, k);
     }
 }
 
-/// [`shade_generic`] compiled for AVX2: wider vectors only (Rust does not contract `a * b + c`
-/// into FMAs), so the values are bit-identical.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn shade_avx2(m: &Material, u: &[f32], v: &[f32], wu: &[f32], wv: &[f32], k: &mut [f32]) {
-    shade_generic(m, u, v, wu, wv, k);
+with_avx2! {
+    fn shade_lanes(m: &Material, u: &[f32], v: &[f32], wu: &[f32], wv: &[f32], k: &mut [f32]) =
+        shade_generic;
 }
 
 /// The pattern's value in [0, 1] at every point, then the material's factor `1 − c + 2·c·value`:
@@ -191,7 +182,8 @@ pub fn octave_gain(wu: f32, wv: f32) -> f32 {
     1.0 / ((1.0 + K * wu * wu) * (1.0 + K * wv * wv)).sqrt().sqrt()
 }
 
-/// [`fbm`] averaged over a box of `wx × wy` lattice cells of the first octave: each octave around
+/// Two octaves of value noise in [0, 1), averaged over a box of `wx × wy` lattice cells of the
+/// first octave (zero for a point): each octave around
 /// its mean (1/2) with the contrast [`octave_gain`] leaves it; an octave left with under a
 /// hundredth of its contrast is its mean.
 #[inline(always)]
@@ -277,12 +269,6 @@ pub fn value_noise(x: f32, y: f32, seed: u32) -> f32 {
     top + (bottom - top) * sy
 }
 
-/// Two octaves of value noise, in [0, 1).
-pub fn fbm(x: f32, y: f32, seed: u32) -> f32 {
-    (2.0 * value_noise(x, y, seed) + value_noise(2.03 * x + 17.1, 2.03 * y - 3.7, seed ^ 0x5bd1))
-        / 3.0
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -293,10 +279,11 @@ mod tests {
         let mut hi = 0.0f32;
         for i in 0..2000 {
             let x = i as f32 * 0.173;
-            let n = fbm(x, 0.5 * x, 3);
+            // The two octaves at a point: a zero footprint.
+            let n = fbm_filtered(x, 0.5 * x, 3, 0.0, 0.0);
             assert!((0.0..1.0).contains(&n));
             // A small step changes the value a little (continuity).
-            assert!((fbm(x + 1e-3, 0.5 * x, 3) - n).abs() < 1e-2);
+            assert!((fbm_filtered(x + 1e-3, 0.5 * x, 3, 0.0, 0.0) - n).abs() < 1e-2);
             lo = lo.min(n);
             hi = hi.max(n);
         }

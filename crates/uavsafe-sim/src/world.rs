@@ -3,6 +3,7 @@
 //! radar reflectors of the furniture.
 
 use crate::geom::{V3, dot, norm, scale, sub};
+use crate::lanes::with_avx2;
 use crate::texture::Material;
 
 /// An axis-aligned box in world coordinates (x east, y north, z up, floor at z = 0), metres.
@@ -297,10 +298,11 @@ mod tests {
 
     #[test]
     fn the_avx2_build_lights_alike() {
-        // Points all over a hall, facing every axis: the dispatched lanes (AVX2 where the CPU has
-        // it) and the generic build agree to the bit, and each point is the scalar form.
+        // Points all over a hall, facing every axis, lit by all its lights: the dispatched lanes
+        // (AVX2 where the CPU has it) and the generic build agree to the bit, and each point is
+        // the f64 sum of `World::irradiance` to f32 precision.
         let w = World::hall(-10.0, -10.0, 10.0, 20.0, 6.0, 1);
-        let lit = w.lighting_near([0.0, 3.0, 1.5], 6);
+        let lit = w.lighting_near([0.0, 3.0, 1.5], w.lights.len());
         let n = 999;
         let p: [Vec<f32>; 3] = std::array::from_fn(|c| {
             (0..n)
@@ -319,8 +321,8 @@ mod tests {
         for i in 0..n {
             assert_eq!(a[i].to_bits(), b[i].to_bits(), "point {i}");
             let at = |v: &[Vec<f32>; 3]| [v[0][i] as f64, v[1][i] as f64, v[2][i] as f64];
-            let e = lit.irradiance(at(&p), at(&nrm));
-            assert_eq!(e.to_bits(), a[i].to_bits());
+            let e = w.irradiance(at(&p), at(&nrm));
+            assert!((e - a[i]).abs() <= 1e-5 * e, "point {i}: {e} vs {}", a[i]);
         }
         assert!(a.iter().any(|&e| e > 2.0 * lit.ambient));
     }
@@ -388,23 +390,13 @@ impl Lighting {
             p.iter().chain(&n).all(|s| s.len() == len),
             "irradiance_into: slices of different lengths"
         );
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above); the function is otherwise safe.
-                unsafe { irradiance_avx2(self, p, n, e) };
-                return;
-            }
-        }
-        irradiance_generic(self, p, n, e);
+        irradiance_lanes(self, p, n, e);
     }
 }
 
-/// [`irradiance_generic`] compiled for AVX2: wider vectors only, bit-identical values.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn irradiance_avx2(l: &Lighting, p: [&[f32]; 3], n: [&[f32]; 3], e: &mut [f32]) {
-    irradiance_generic(l, p, n, e);
+with_avx2! {
+    fn irradiance_lanes(l: &Lighting, p: [&[f32]; 3], n: [&[f32]; 3], e: &mut [f32]) =
+        irradiance_generic;
 }
 
 /// Ambient plus each light's Lambertian term with inverse-square fall-off, `power·cos θ / r²` =
