@@ -73,10 +73,11 @@ pub struct Renderer {
     /// ([`crate::texture::Material::albedo_filtered`]); off, each pixel takes the texture at its
     /// centre (a point sample).
     pub filter_textures: bool,
-    rays: Vec<V3>,
+    /// Per pixel, its unit ray in the body frame.
+    rays: Vec<[f32; 3]>,
     /// Per pixel, the angle between its ray and its neighbours' (the mean of the horizontal and
     /// vertical spacing), radians: the spread of its cone of rays.
-    cone: Vec<f64>,
+    cone: Vec<f32>,
     tiles_x: usize,
     tiles_y: usize,
 }
@@ -99,7 +100,7 @@ impl Renderer {
         for v in 0..h {
             for u in 0..w {
                 let c = k.unproject([u as f64 + 0.5, v as f64 + 0.5]);
-                rays.push(normalize(mount.camera_to_body(c)));
+                rays.push(normalize(mount.camera_to_body(c)).map(|x| x as f32));
             }
         }
         // Unit rays of a pinhole: the angle to the next pixel's is that between the unprojected
@@ -109,7 +110,7 @@ impl Renderer {
                 let (u, v) = ((i % w) as f64 + 0.5, (i / w) as f64 + 0.5);
                 let c = normalize(k.unproject([u, v]));
                 let angle = |q: [f64; 2]| dot(c, normalize(k.unproject(q))).min(1.0).acos();
-                0.5 * (angle([u + 1.0, v]) + angle([u, v + 1.0]))
+                (0.5 * (angle([u + 1.0, v]) + angle([u, v + 1.0]))) as f32
             })
             .collect();
         Renderer {
@@ -282,9 +283,10 @@ impl Renderer {
     }
 
     /// Renders the pixels of the flagged tiles (all without `filter`) and returns the smallest
-    /// background depth among them. Row by row, in passes: what each pixel's ray hits (scalar, f64),
-    /// then the textures of each material and the lights over the whole row at once (f32 lanes
-    /// that the compiler vectorises, see [`crate::texture::Material::shade_into`]).
+    /// background depth among them. Row by row, in passes over f32 lanes that the compiler
+    /// vectorises: what each pixel's ray hits (a tile's span of the row at a time), then the
+    /// textures of each material (its runs of the row gathered, see
+    /// [`crate::texture::Material::shade_into`]) and the lights over the whole row at once.
     fn render_impl(
         &self,
         world: &World,
@@ -305,10 +307,25 @@ impl Renderer {
                 pts.clear(w);
                 let row_min = self.trace_row(world, pose, person, &lists, filter, v, pts);
                 pts.shade(world, &lit);
-                for (i, &u) in pts.col[..pts.len].iter().enumerate() {
-                    let (c, k, e) = (pts.base[i], pts.k[i], pts.e[i]);
-                    rgb_row[u as usize] = [c[0] * k * e, c[1] * k * e, c[2] * k * e];
-                    mask_row[u as usize] = (pts.what[i] == PERSON) as u8;
+                for &(what, b, e, _) in &pts.runs {
+                    let (b, e) = (b as usize, e as usize);
+                    let c = match what & PERSON {
+                        0 => world.materials[what as usize].albedo,
+                        _ => person[(what & !PERSON) as usize].colour,
+                    };
+                    let lanes = pts.k[b..e].iter().zip(&pts.e[b..e]);
+                    if filter.is_none() {
+                        // Every pixel of the row, in order.
+                        for (px, (&k, &e)) in rgb_row[b..e].iter_mut().zip(lanes) {
+                            *px = [c[0] * k * e, c[1] * k * e, c[2] * k * e];
+                        }
+                        mask_row[b..e].fill((what & PERSON != 0) as u8);
+                    } else {
+                        for (&u, (&k, &e)) in pts.col[b..e].iter().zip(lanes) {
+                            rgb_row[u as usize] = [c[0] * k * e, c[1] * k * e, c[2] * k * e];
+                            mask_row[u as usize] = (what & PERSON != 0) as u8;
+                        }
+                    }
                 }
                 row_min
             })
@@ -402,7 +419,7 @@ with_avx2! {
         list: &[Binned],
         pose: &DronePose,
         row: f64,
-        rays: &[V3],
+        rays: &[[f32; 3]],
     ) -> Span = trace_span_generic;
 }
 
@@ -414,11 +431,16 @@ fn trace_span_generic(
     list: &[Binned],
     pose: &DronePose,
     row: f64,
-    rays: &[V3],
+    rays: &[[f32; 3]],
 ) -> Span {
     let o = pose.pos;
     let mut s = Span::leaving_room(world, pose, rays);
-    let mut far = s.farthest();
+    // Each box's test reads the hits from one buffer and writes them whole to the other: hits
+    // updated in place are stored under a mask, which some CPUs take slowly.
+    let mut bufs = [(s.t, s.code), ([0.0; TILE], [0; TILE])];
+    let (a, b) = bufs.split_at_mut(1);
+    let (mut cur, mut next) = (&mut a[0], &mut b[0]);
+    let mut far = farthest(&cur.0) as f64;
     for &(z, p, rows) in list {
         if z > far {
             break;
@@ -429,35 +451,49 @@ fn trace_span_generic(
         }
         match p {
             Prim::Box(i) => {
-                s.hit_box(&world.boxes[i].aabb, o, Span::prim(i, false));
-                far = s.farthest();
+                s.hit_box(&world.boxes[i].aabb, o, Span::prim(i, false), cur, next);
+                std::mem::swap(&mut cur, &mut next);
+                far = farthest(&cur.0) as f64;
             }
             Prim::Person(i) => {
+                let (t, code) = &mut *cur;
                 for l in 0..rays.len() {
-                    let d = [s.d[0][l], s.d[1][l], s.d[2][l]];
-                    if let Some(t) = person[i].hit(o, d)
-                        && t < s.t[l]
+                    let d = [s.d[0][l], s.d[1][l], s.d[2][l]].map(f64::from);
+                    if let Some(h) = person[i].hit(o, d)
+                        && (h as f32) < t[l]
                     {
-                        s.t[l] = t;
-                        s.code[l] = Span::prim(i, true);
+                        t[l] = h as f32;
+                        code[l] = Span::prim(i, true);
                     }
                 }
-                far = s.farthest();
+                far = farthest(t) as f64;
             }
         }
     }
+    (s.t, s.code) = *cur;
     s
 }
 
+/// Distances and codes of the lanes' nearest hits so far.
+type Hits = ([f32; TILE], [u32; TILE]);
+
+/// The largest of the lanes' distances.
+#[inline(always)]
+fn farthest(t: &[f32; TILE]) -> f32 {
+    t.iter().fold(0.0, |m, &t| if t > m { t } else { m })
+}
+
 /// The rays of a span of one row in one tile ([`trace_span`]), lane by lane: their
-/// directions, and the distance to and the code of the nearest surface found so far.
+/// directions, and the distance to and the code of the nearest surface found so far. In f32,
+/// eight lanes to an AVX2 register: relative to the drone, a hall's distances keep some
+/// micrometres.
 #[derive(Default)]
 struct Span {
-    d: [[f64; TILE]; 3],
-    inv: [[f64; TILE]; 3],
-    t: [f64; TILE],
+    d: [[f32; TILE]; 3],
+    inv: [[f32; TILE]; 3],
+    t: [f32; TILE],
     /// [`Span::room`] or [`Span::prim`].
-    code: [u64; TILE],
+    code: [u32; TILE],
 }
 
 /// What a ray of a [`Span`] hits first.
@@ -472,30 +508,24 @@ enum Surface {
 
 impl Span {
     /// The code of the hall's `surface`, its normal along `axis`.
-    fn room(surface: usize, axis: usize) -> u64 {
-        ((surface as u64) << 2) | axis as u64
+    fn room(surface: usize, axis: usize) -> u32 {
+        ((surface as u32) << 2) | axis as u32
     }
 
     /// The code of box or capsule `i`; a box's face axis goes in the low two bits.
-    fn prim(i: usize, person: bool) -> u64 {
-        (1 << 63) | ((person as u64) << 62) | ((i as u64) << 2)
+    fn prim(i: usize, person: bool) -> u32 {
+        (1 << 31) | ((person as u32) << 30) | ((i as u32) << 2)
     }
 
     fn hit(&self, lane: usize) -> Surface {
         let c = self.code[lane];
         // The face's axis, in the low two bits, is read in lanes by `RowPoints::push_span`.
-        let i = ((c & !(3 << 62)) >> 2) as usize;
-        match (c >> 62) & 3 {
+        let i = ((c & !(3 << 30)) >> 2) as usize;
+        match (c >> 30) & 3 {
             0 | 1 => Surface::Room(i),
             2 => Surface::Box(i),
             _ => Surface::Person(i),
         }
-    }
-
-    /// The largest distance of the lanes' current hits.
-    #[inline(always)]
-    fn farthest(&self) -> f64 {
-        self.t.iter().fold(0.0, |m, &t| if t > m { t } else { m })
     }
 
     /// The span's rays (`rays` in the body frame turned by `pose`; lanes past the span repeat its
@@ -503,18 +533,19 @@ impl Span {
     /// [`World::exit_room`] gives it.
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // lanes index several arrays alike
-    fn leaving_room(world: &World, pose: &DronePose, rays: &[V3]) -> Span {
+    fn leaving_room(world: &World, pose: &DronePose, rays: &[[f32; 3]]) -> Span {
         let mut s = Span::default();
+        let m = pose.rot.0.map(|r| r.map(|x| x as f32));
         for l in 0..TILE {
-            let d = pose.rot.mul_vec(rays[l.min(rays.len() - 1)]);
+            let r = rays[l.min(rays.len() - 1)];
             for c in 0..3 {
-                s.d[c][l] = d[c];
+                s.d[c][l] = m[c][0] * r[0] + m[c][1] * r[1] + m[c][2] * r[2];
             }
         }
         let (o, room) = (pose.pos, &world.room);
-        let mut exit = [[0.0; TILE]; 3];
+        let mut exit = [[0.0f32; TILE]; 3];
         for c in 0..3 {
-            let (lo, hi) = (room.min[c] - o[c], room.max[c] - o[c]);
+            let (lo, hi) = ((room.min[c] - o[c]) as f32, (room.max[c] - o[c]) as f32);
             for l in 0..TILE {
                 let inv = 1.0 / s.d[c][l];
                 s.inv[c][l] = inv;
@@ -544,13 +575,20 @@ impl Span {
     /// origin (the origin is outside) and before it leaves any slab or reaches its current hit;
     /// the face is that of the last near plane crossed. Written without branches, in lanes.
     #[inline(always)]
-    fn hit_box(&mut self, b: &crate::world::Aabb, o: V3, code: u64) {
-        let min = |a: f64, b: f64| if a < b { a } else { b };
-        let max = |a: f64, b: f64| if a > b { a } else { b };
-        let mut near = [[0.0; TILE]; 3];
-        let mut far = self.t;
+    fn hit_box(
+        &self,
+        b: &crate::world::Aabb,
+        o: V3,
+        code: u32,
+        (t_in, code_in): &Hits,
+        (t_out, code_out): &mut Hits,
+    ) {
+        let min = |a: f32, b: f32| if a < b { a } else { b };
+        let max = |a: f32, b: f32| if a > b { a } else { b };
+        let mut near = [[0.0f32; TILE]; 3];
+        let mut far = *t_in;
         for c in 0..3 {
-            let (lo, hi) = (b.min[c] - o[c], b.max[c] - o[c]);
+            let (lo, hi) = ((b.min[c] - o[c]) as f32, (b.max[c] - o[c]) as f32);
             for l in 0..TILE {
                 let ta = lo * self.inv[c][l];
                 let tb = hi * self.inv[c][l];
@@ -569,14 +607,14 @@ impl Span {
                 2
             };
             let hit = (t > 1e-4) & (t <= far[l]);
-            self.t[l] = if hit { t } else { self.t[l] };
-            self.code[l] = if hit { code | axis } else { self.code[l] };
+            t_out[l] = if hit { t } else { t_in[l] };
+            code_out[l] = if hit { code | axis } else { code_in[l] };
         }
     }
 }
 
-/// What a row's pixel shows in [`RowPoints::what`] when it is the person.
-const PERSON: u32 = u32::MAX;
+/// The flag of [`RowPoints::what`] for the person: `PERSON | j` is capsule `j`.
+const PERSON: u32 = 1 << 31;
 
 /// One row's visible surface points between the passes of [`Renderer::render_impl`], one entry
 /// per rendered pixel, field by field so that the shading passes run in lanes. The fields keep
@@ -587,10 +625,9 @@ struct RowPoints {
     len: usize,
     /// Column of the pixel.
     col: Vec<u32>,
-    /// Index of the surface's material in [`World::materials`], or [`PERSON`].
+    /// Index of the surface's material in [`World::materials`], or the person's capsule
+    /// ([`PERSON`]).
     what: Vec<u32>,
-    /// Base colour: the material's albedo or the person's clothing.
-    base: Vec<[f32; 3]>,
     /// World position, x, y, z.
     p: [Vec<f32>; 3],
     /// Unit normal, x, y, z.
@@ -599,18 +636,17 @@ struct RowPoints {
     /// [`RowPoints::footprints`], the cone's width and the ray's components along the normal, u
     /// and v in the place of the footprint.
     tex: [Vec<f32>; 6],
-    /// Texture factor of `base`.
+    /// Texture factor of the material's albedo (1 for the person).
     k: Vec<f32>,
     /// Irradiance.
     e: Vec<f32>,
-    /// The points in the order of their materials (the person's last), and each material's
-    /// points gathered in that order: `tex`'s first four, then their factors.
-    order: Vec<u32>,
+    /// The row's runs of points of one surface (`what`, begin, end) and where each run's points
+    /// sit in `gathered`, each material's together: `tex`'s first four, then their factors.
+    runs: Vec<(u32, u32, u32, u32)>,
     gathered: [Vec<f32>; 5],
-    /// The row's materials, with each one's count of points, then where they begin in `order`;
-    /// and each point's index into `materials`.
-    materials: Vec<(u32, usize)>,
-    slot: Vec<u32>,
+    /// The row's materials (the person's capsules as one), each with its count of points, then
+    /// where its points begin in `gathered` and where the next run's go.
+    materials: Vec<(u32, usize, usize)>,
 }
 
 impl RowPoints {
@@ -621,14 +657,11 @@ impl RowPoints {
         if self.col.len() < width {
             self.col.resize(width, 0);
             self.what.resize(width, 0);
-            self.base.resize(width, [0.0; 3]);
             for v in self.p.iter_mut().chain(&mut self.n).chain(&mut self.tex) {
                 v.resize(width, 0.0);
             }
             self.k.resize(width, 0.0);
             self.e.resize(width, 0.0);
-            self.order.resize(width, 0);
-            self.slot.resize(width, 0);
             for g in &mut self.gathered {
                 g.resize(width, 0.0);
             }
@@ -646,22 +679,23 @@ impl RowPoints {
         u0: usize,
         n: usize,
         o: V3,
-        cone: Option<&[f64]>,
+        cone: Option<&[f32]>,
         world: &World,
         person: &[Capsule],
     ) -> f64 {
         let mut x = [[0.0f32; TILE]; 3];
         let mut nrm = [[0.0f32; TILE]; 3];
         let mut tex = [[0.0f32; TILE]; 6];
+        let o32 = o.map(|c| c as f32);
         for l in 0..TILE {
             let t = span.t[l];
             let d = [span.d[0][l], span.d[1][l], span.d[2][l]];
-            let p = [o[0] + d[0] * t, o[1] + d[1] * t, o[2] + d[2] * t];
+            let p = [o32[0] + d[0] * t, o32[1] + d[1] * t, o32[2] + d[2] * t];
             let axis = span.code[l] & 3;
             let (on0, on1) = (axis == 0, axis == 1);
             let on2 = !on0 & !on1;
             // Face axes (a, b): (1, 2) facing x, (0, 2) facing y, (0, 1) facing z.
-            let pick = |v: [f64; 3], c0: bool, c1: bool| {
+            let pick = |v: [f32; 3], c0: bool, c1: bool| {
                 if c0 {
                     v[0]
                 } else if c1 {
@@ -674,22 +708,21 @@ impl RowPoints {
             let (ua, da) = if on0 { (p[1], d[1]) } else { (p[0], d[0]) };
             let (vb, db) = if on2 { (p[1], d[1]) } else { (p[2], d[2]) };
             for c in 0..3 {
-                x[c][l] = p[c] as f32;
+                x[c][l] = p[c];
                 // The face looks back along the ray: −signum(d) on its axis.
                 let facing = [on0, on1, on2][c];
                 nrm[c][l] = if facing {
-                    -(1.0f64.copysign(d[c])) as f32
+                    -(1.0f32.copysign(d[c]))
                 } else {
                     0.0
                 };
             }
-            let spread = cone.map_or(0.0, |c| c[l.min(n - 1)] * t);
-            tex[0][l] = ua as f32;
-            tex[1][l] = vb as f32;
-            tex[2][l] = spread as f32;
-            tex[3][l] = dn as f32;
-            tex[4][l] = da as f32;
-            tex[5][l] = db as f32;
+            tex[0][l] = ua;
+            tex[1][l] = vb;
+            tex[2][l] = cone.map_or(0.0, |c| c[l.min(n - 1)] * t);
+            tex[3][l] = dn;
+            tex[4][l] = da;
+            tex[5][l] = db;
         }
         // All the lanes go in (the fields have a span's room past the row), so that the copies
         // have a fixed length; those past `n` are overwritten by the next span or left unread.
@@ -702,22 +735,21 @@ impl RowPoints {
         for (dst, src) in self.tex.iter_mut().zip(&tex) {
             dst[r.clone()].copy_from_slice(src);
         }
-        let mut nearest = f64::INFINITY;
+        let mut nearest = f32::INFINITY;
         for l in 0..n {
             let i = at + l;
             self.col[i] = (u0 + l) as u32;
             let m = match span.hit(l) {
                 Surface::Person(j) => {
-                    let d = [span.d[0][l], span.d[1][l], span.d[2][l]];
-                    let normal = person[j].normal(add(o, scale(d, span.t[l])));
+                    let d = [span.d[0][l], span.d[1][l], span.d[2][l]].map(f64::from);
+                    let normal = person[j].normal(add(o, scale(d, span.t[l] as f64)));
                     for c in 0..3 {
                         self.n[c][i] = normal[c] as f32;
                     }
                     for t in &mut self.tex {
                         t[i] = 0.0;
                     }
-                    self.what[i] = PERSON;
-                    self.base[i] = person[j].colour;
+                    self.what[i] = PERSON | j as u32;
                     continue;
                 }
                 Surface::Box(j) => world.boxes[j].material,
@@ -725,10 +757,9 @@ impl RowPoints {
             };
             nearest = nearest.min(span.t[l]);
             self.what[i] = m as u32;
-            self.base[i] = world.materials[m].albedo;
         }
         self.len = at + n;
-        nearest
+        nearest as f64
     }
 
     /// The footprint of each pixel on its face from the cone's width `s` and the ray's components
@@ -750,36 +781,28 @@ impl RowPoints {
         }
     }
 
-    /// Fills `k` (each material's texture over its points; 1 for the person) and `e` (the
-    /// lights).
+    /// Fills `runs`, `k` (each material's texture over its points; 1 for the person) and `e`
+    /// (the lights).
     fn shade(&mut self, world: &World, lit: &Lighting) {
         self.footprints();
         let n = self.len;
-        // Counting sort of the points by material: count each one's points, then place them.
-        self.materials.clear();
-        let mut slot = usize::MAX;
-        for (i, &m) in self.what[..n].iter().enumerate() {
-            if slot >= self.materials.len() || self.materials[slot].0 != m {
-                slot = match self.materials.iter().position(|&(x, _)| x == m) {
-                    Some(j) => j,
-                    None => {
-                        self.materials.push((m, 0));
-                        self.materials.len() - 1
-                    }
-                };
+        self.runs.clear();
+        let mut b = 0;
+        for i in 1..=n {
+            if i == n || self.what[i] != self.what[b] {
+                self.runs.push((self.what[b], b as u32, i as u32, 0));
+                b = i;
             }
-            self.materials[slot].1 += 1;
-            self.slot[i] = slot as u32;
         }
-        if let [(m, _)] = self.materials[..]
-            && m != PERSON
-        {
-            // One surface across the row: no gathering.
-            let [u, v, wu, wv, ..] = &self.tex;
-            let (u, v, wu, wv) = (&u[..n], &v[..n], &wu[..n], &wv[..n]);
-            world.materials[m as usize].shade_into(u, v, wu, wv, &mut self.k[..n]);
-        } else {
-            self.shade_gathered(world);
+        match self.runs[..] {
+            [] => {}
+            [(m, ..)] if m & PERSON == 0 => {
+                // One surface across the row: no gathering.
+                let [u, v, wu, wv, ..] = &self.tex;
+                let (u, v, wu, wv) = (&u[..n], &v[..n], &wu[..n], &wv[..n]);
+                world.materials[m as usize].shade_into(u, v, wu, wv, &mut self.k[..n]);
+            }
+            _ => self.shade_gathered(world),
         }
         let [px, py, pz] = &self.p;
         let [nx, ny, nz] = &self.n;
@@ -790,40 +813,53 @@ impl RowPoints {
         );
     }
 
-    /// `k` for a row of several materials: each one's points gathered, shaded together and put
-    /// back.
+    /// `k` for a row of several runs: each material's runs gathered, shaded together and put
+    /// back; the person's points take 1.
     fn shade_gathered(&mut self, world: &World) {
-        let n = self.len;
-        // Each material's count becomes where its points end; placing the points from the last
-        // one back moves it to where they begin.
-        let mut end = 0;
-        for (_, c) in &mut self.materials {
-            end += *c;
-            *c = end;
-        }
-        for i in (0..n).rev() {
-            let at = &mut self.materials[self.slot[i] as usize].1;
-            *at -= 1;
-            self.order[*at] = i as u32;
-        }
-        for (g, t) in self.gathered.iter_mut().zip(&self.tex[..4]) {
-            for (g, &i) in g.iter_mut().zip(&self.order[..n]) {
-                *g = t[i as usize];
+        // Each material's count of points, then where its points begin.
+        self.materials.clear();
+        let material = |what: u32| if what & PERSON != 0 { PERSON } else { what };
+        for &(what, b, e, _) in &self.runs {
+            let m = material(what);
+            match self.materials.iter_mut().find(|x| x.0 == m) {
+                Some((_, c, _)) => *c += (e - b) as usize,
+                None => self.materials.push((m, (e - b) as usize, 0)),
             }
+        }
+        let mut begin = 0;
+        for (_, c, next) in &mut self.materials {
+            (*c, *next, begin) = (begin, begin, begin + *c);
+        }
+        for run in &mut self.runs {
+            let m = material(run.0);
+            let Some((_, _, next)) = self.materials.iter_mut().find(|x| x.0 == m) else {
+                continue;
+            };
+            let (b, e) = (run.1 as usize, run.2 as usize);
+            run.3 = *next as u32;
+            for (g, t) in self.gathered.iter_mut().zip(&self.tex[..4]) {
+                g[*next..*next + e - b].copy_from_slice(&t[b..e]);
+            }
+            *next += e - b;
         }
         let [gu, gv, gwu, gwv, gk] = &mut self.gathered;
-        for (j, &(m, b)) in self.materials.iter().enumerate() {
-            let e = self.materials.get(j + 1).map_or(n, |&(_, e)| e);
+        for &(m, b, end) in &self.materials {
+            let r = b..end;
             if m == PERSON {
-                gk[b..e].fill(1.0);
+                gk[r].fill(1.0);
             } else {
-                let r = b..e;
-                let (u, v, wu, wv) = (&gu[r.clone()], &gv[r.clone()], &gwu[r.clone()], &gwv[r]);
-                world.materials[m as usize].shade_into(u, v, wu, wv, &mut gk[b..e]);
+                let (u, v, wu, wv) = (
+                    &gu[r.clone()],
+                    &gv[r.clone()],
+                    &gwu[r.clone()],
+                    &gwv[r.clone()],
+                );
+                world.materials[m as usize].shade_into(u, v, wu, wv, &mut gk[r]);
             }
         }
-        for (&k, &i) in gk[..n].iter().zip(&self.order[..n]) {
-            self.k[i as usize] = k;
+        for &(_, b, e, g) in &self.runs {
+            let (b, e, g) = (b as usize, e as usize, g as usize);
+            self.k[b..e].copy_from_slice(&gk[g..g + e - b]);
         }
     }
 }
@@ -868,9 +904,9 @@ mod tests {
 
     #[test]
     fn the_lanes_slab_test_is_the_boxes_own() {
-        // Spans of rays from points around and inside a box, against it: each lane's hit (distance
-        // and face) is the one `Aabb::hit` gives that ray alone, with the lane's earlier hit as
-        // the far limit.
+        // Spans of rays from points around and inside a box, against it: each lane's hit (face,
+        // and distance to f32's precision) is the one `Aabb::hit` gives that ray alone in f64,
+        // with the lane's earlier hit as the far limit.
         let b = crate::world::Aabb::new([-0.5, 2.0, 0.2], [0.7, 3.1, 1.9]);
         let mut hits = 0;
         for (k, o) in [
@@ -893,19 +929,22 @@ mod tests {
                 ];
                 let d = normalize(crate::geom::sub(aim, o));
                 for (c, &dc) in d.iter().enumerate() {
-                    s.d[c][l] = dc;
-                    s.inv[c][l] = 1.0 / dc;
+                    s.d[c][l] = dc as f32;
+                    s.inv[c][l] = 1.0 / dc as f32;
                 }
-                s.t[l] = 2.0 + l as f64 * 0.3;
+                s.t[l] = 2.0 + l as f32 * 0.3;
                 s.code[l] = Span::room(2, 0);
             }
             let before = (s.t, s.code);
-            s.hit_box(&b, o, Span::prim(7, false));
+            let mut out = ([0.0; TILE], [0; TILE]);
+            s.hit_box(&b, o, Span::prim(7, false), &(s.t, s.code), &mut out);
+            (s.t, s.code) = out;
             for l in 0..TILE {
-                let inv = [s.inv[0][l], s.inv[1][l], s.inv[2][l]];
-                match b.hit(o, inv, 1e-4, before.0[l]) {
+                let inv = [s.inv[0][l], s.inv[1][l], s.inv[2][l]].map(f64::from);
+                match b.hit(o, inv, 1e-4, before.0[l] as f64) {
                     Some((t, axis)) => {
-                        assert_eq!((s.t[l], s.code[l]), (t, Span::prim(7, false) | axis as u64));
+                        assert_eq!(s.code[l], Span::prim(7, false) | axis as u32);
+                        assert!((s.t[l] as f64 - t).abs() <= 1e-6 * t, "{} {t}", s.t[l]);
                         hits += 1;
                     }
                     None => assert_eq!((s.t[l], s.code[l]), (before.0[l], before.1[l])),
