@@ -64,7 +64,18 @@ pub struct DvsSimulator {
     last_t_us: i64,
     started: bool,
     rng: ChaCha8Rng,
-    scratch: Vec<(i64, u32, bool)>,
+    /// The events of one step as sort keys: µs since the step's begin (high 32 bits), then the
+    /// pixel and the polarity, so that one integer sort orders them by time, row, column.
+    scratch: Vec<u64>,
+}
+
+/// Pixels looked at together for a threshold crossing.
+const CHUNK: usize = 16;
+
+/// The sort key of an event `dt_us` after a step's begin at pixel `i`.
+#[inline]
+fn event_key(dt_us: i64, i: u32, on: bool) -> u64 {
+    ((dt_us as u64) << 32) | ((i as u64) << 1) | on as u64
 }
 
 impl DvsSimulator {
@@ -106,7 +117,7 @@ impl DvsSimulator {
 
     /// Feeds the linear intensity image `intensity` (row-major, `width × height`) seen at `t_us` and
     /// appends the events since the previous image to `out`, sorted by time (then row, column). The
-    /// first call only initialises the memorised levels.
+    /// first call only initialises the memorised levels. Steps are shorter than 2³² µs (71 minutes).
     pub fn step(&mut self, t_us: i64, intensity: &[f32], out: &mut Vec<Event>) {
         assert_eq!(intensity.len(), self.width * self.height, "image size");
         let eps = self.cfg.log_eps as f32;
@@ -122,41 +133,64 @@ impl DvsSimulator {
         if dt <= 0.0 {
             return;
         }
+        assert!(
+            t_us - t0 <= u32::MAX as i64,
+            "a DVS step of 71 minutes or more"
+        );
         let refr = self.cfg.refractory_us;
         let ev = &mut self.scratch;
         ev.clear();
-        // The new log intensities in lanes, then the pixels whose level crossed a threshold.
+        // The new log intensities in lanes, then the pixels whose level crossed a threshold,
+        // looked for in lanes too: most of an image's pixels have not.
         log_intensity_into(intensity, eps, &mut self.next_log);
         std::mem::swap(&mut self.last_log, &mut self.next_log);
-        for i in 0..intensity.len() {
-            let (l0, l1) = (self.next_log[i], self.last_log[i]);
-            let mut r = self.reference[i];
-            if l1 - r < self.c_on[i] && r - l1 < self.c_off[i] {
+        let quiet = |l1: f32, r: f32, on: f32, off: f32| (l1 - r < on) & (r - l1 < off);
+        let n = intensity.len();
+        for chunk in (0..n).step_by(CHUNK) {
+            let pixels = chunk..(chunk + CHUNK).min(n);
+            let lanes = self.last_log[pixels.clone()]
+                .iter()
+                .zip(&self.reference[pixels.clone()])
+                .zip(
+                    self.c_on[pixels.clone()]
+                        .iter()
+                        .zip(&self.c_off[pixels.clone()]),
+                );
+            if lanes.fold(true, |q, ((&l1, &r), (&on, &off))| {
+                q & quiet(l1, r, on, off)
+            }) {
                 continue;
             }
-            let slope = l1 - l0;
-            if slope > 0.0 {
-                let c = self.c_on[i];
-                while l1 - r >= c {
-                    r += c;
-                    let t = t0 + (((r - l0) / slope).clamp(0.0, 1.0) * dt).round() as i64;
-                    if t - self.last_event_us[i] >= refr {
-                        self.last_event_us[i] = t;
-                        ev.push((t, i as u32, true));
+            for i in pixels {
+                let (l0, l1) = (self.next_log[i], self.last_log[i]);
+                let mut r = self.reference[i];
+                if quiet(l1, r, self.c_on[i], self.c_off[i]) {
+                    continue;
+                }
+                let slope = l1 - l0;
+                if slope > 0.0 {
+                    let c = self.c_on[i];
+                    while l1 - r >= c {
+                        r += c;
+                        let t = t0 + (((r - l0) / slope).clamp(0.0, 1.0) * dt).round() as i64;
+                        if t - self.last_event_us[i] >= refr {
+                            self.last_event_us[i] = t;
+                            ev.push(event_key(t - t0, i as u32, true));
+                        }
+                    }
+                } else if slope < 0.0 {
+                    let c = self.c_off[i];
+                    while r - l1 >= c {
+                        r -= c;
+                        let t = t0 + (((r - l0) / slope).clamp(0.0, 1.0) * dt).round() as i64;
+                        if t - self.last_event_us[i] >= refr {
+                            self.last_event_us[i] = t;
+                            ev.push(event_key(t - t0, i as u32, false));
+                        }
                     }
                 }
-            } else if slope < 0.0 {
-                let c = self.c_off[i];
-                while r - l1 >= c {
-                    r -= c;
-                    let t = t0 + (((r - l0) / slope).clamp(0.0, 1.0) * dt).round() as i64;
-                    if t - self.last_event_us[i] >= refr {
-                        self.last_event_us[i] = t;
-                        ev.push((t, i as u32, false));
-                    }
-                }
+                self.reference[i] = r;
             }
-            self.reference[i] = r;
         }
         // Noise: Poisson numbers of shot-noise (either polarity) and leak (ON) events over the
         // whole array, at uniformly drawn pixels and times. They do not move the memorised level.
@@ -176,17 +210,20 @@ impl DvsSimulator {
                 let on = leak || self.rng.random_bool(0.5);
                 if t - self.last_event_us[i] >= refr {
                     self.last_event_us[i] = self.last_event_us[i].max(t);
-                    ev.push((t, i as u32, on));
+                    ev.push(event_key(t - t0, i as u32, on));
                 }
             }
         }
-        ev.sort_unstable_by_key(|e| (e.0, e.1, e.2));
+        ev.sort_unstable();
         let w = self.width as u32;
-        out.extend(ev.iter().map(|&(t, i, on)| Event {
-            t_us: t,
-            x: (i % w) as u16,
-            y: (i / w) as u16,
-            on,
+        out.extend(ev.iter().map(|&k| {
+            let i = (k as u32) >> 1;
+            Event {
+                t_us: t0 + (k >> 32) as i64,
+                x: (i % w) as u16,
+                y: (i / w) as u16,
+                on: k & 1 != 0,
+            }
         }));
         self.last_t_us = t_us;
     }
@@ -249,6 +286,44 @@ mod tests {
         ev.clear();
         d.step(2000, &[0.1 - 0.005], &mut ev);
         assert_eq!(ev.iter().filter(|e| !e.on).count(), 5);
+    }
+
+    #[test]
+    fn every_pixel_that_crosses_fires_wherever_it_sits_among_quiet_ones() {
+        // 37 × 3 pixels (not a whole number of the lanes' chunks), a few brightened by e^0.5 or
+        // dimmed by e^-0.7 in one step, at a chunk's first and last pixel and in the last, short
+        // chunk: each fires floor(|Δ ln| / 0.2) events of its sign, the rest none, in time order
+        // (then row, column).
+        let (w, h) = (37, 3);
+        let mut d = DvsSimulator::new(w, h, quiet(), ChaCha8Rng::seed_from_u64(2));
+        let base = vec![0.2f32; w * h];
+        let mut ev = Vec::new();
+        d.step(0, &base, &mut ev);
+        let up = [0, 15, 16, 47, 108];
+        let down = [31, 64, 110];
+        let mut next = base.clone();
+        for &i in &up {
+            next[i] = (0.2 + 0.005) * 0.5f32.exp() - 0.005;
+        }
+        for &i in &down {
+            next[i] = (0.2 + 0.005) * (-0.7f32).exp() - 0.005;
+        }
+        d.step(1000, &next, &mut ev);
+        for i in 0..w * h {
+            let (x, y) = ((i % w) as u16, (i / w) as u16);
+            let mine: Vec<_> = ev.iter().filter(|e| (e.x, e.y) == (x, y)).collect();
+            let (n, on) = match (up.contains(&i), down.contains(&i)) {
+                (true, _) => (2, true),
+                (_, true) => (3, false),
+                _ => (0, true),
+            };
+            assert_eq!(mine.len(), n, "pixel {i}: {mine:?}");
+            assert!(mine.iter().all(|e| e.on == on), "pixel {i}: {mine:?}");
+        }
+        assert!(
+            ev.windows(2)
+                .all(|p| (p[0].t_us, p[0].y, p[0].x) <= (p[1].t_us, p[1].y, p[1].x))
+        );
     }
 
     #[test]
