@@ -73,11 +73,12 @@ pub struct Renderer {
     /// ([`crate::texture::Material::albedo_filtered`]); off, each pixel takes the texture at its
     /// centre (a point sample).
     pub filter_textures: bool,
-    /// Per pixel, its unit ray in the body frame.
-    rays: Vec<[f32; 3]>,
-    /// Per pixel, the angle between its ray and its neighbours' (the mean of the horizontal and
-    /// vertical spacing), radians: the spread of its cone of rays.
-    cone: Vec<f32>,
+    /// The pixels' unit rays in the body frame, x, y and z, by spans (a tile's part of a row:
+    /// row-major, `tiles_x` spans a row; lanes past the image's edge repeat its last pixel).
+    rays: Vec<[[f32; TILE]; 3]>,
+    /// Per pixel, by spans as `rays`, the angle between its ray and its neighbours' (the mean of
+    /// the horizontal and vertical spacing), radians: the spread of its cone of rays.
+    cone: Vec<[f32; TILE]>,
     tiles_x: usize,
     tiles_y: usize,
 }
@@ -96,30 +97,34 @@ impl Renderer {
     /// A renderer for camera `k` mounted as `mount`.
     pub fn new(k: Intrinsics, mount: Mount) -> Self {
         let (w, h) = (k.width as usize, k.height as usize);
-        let mut rays = Vec::with_capacity(w * h);
+        let tiles_x = w.div_ceil(TILE);
+        let (mut rays, mut cone) = (Vec::new(), Vec::new());
         for v in 0..h {
-            for u in 0..w {
-                let c = k.unproject([u as f64 + 0.5, v as f64 + 0.5]);
-                rays.push(normalize(mount.camera_to_body(c)).map(|x| x as f32));
+            for tx in 0..tiles_x {
+                let (mut r, mut c) = ([[0.0; TILE]; 3], [0.0; TILE]);
+                for l in 0..TILE {
+                    let (u, v) = ((tx * TILE + l).min(w - 1) as f64 + 0.5, v as f64 + 0.5);
+                    let d = normalize(mount.camera_to_body(k.unproject([u, v])));
+                    for (r, d) in r.iter_mut().zip(d) {
+                        r[l] = d as f32;
+                    }
+                    // Unit rays of a pinhole: the angle to the next pixel's is that between the
+                    // unprojected points one pixel apart, the same in the camera and body frames.
+                    let p = normalize(k.unproject([u, v]));
+                    let angle = |q: [f64; 2]| dot(p, normalize(k.unproject(q))).min(1.0).acos();
+                    c[l] = (0.5 * (angle([u + 1.0, v]) + angle([u, v + 1.0]))) as f32;
+                }
+                rays.push(r);
+                cone.push(c);
             }
         }
-        // Unit rays of a pinhole: the angle to the next pixel's is that between the unprojected
-        // points one pixel apart, the same in the camera and body frames.
-        let cone = (0..w * h)
-            .map(|i| {
-                let (u, v) = ((i % w) as f64 + 0.5, (i / w) as f64 + 0.5);
-                let c = normalize(k.unproject([u, v]));
-                let angle = |q: [f64; 2]| dot(c, normalize(k.unproject(q))).min(1.0).acos();
-                (0.5 * (angle([u + 1.0, v]) + angle([u, v + 1.0]))) as f32
-            })
-            .collect();
         Renderer {
             intrinsics: k,
             mount,
             filter_textures: true,
             rays,
             cone,
-            tiles_x: w.div_ceil(TILE),
+            tiles_x,
             tiles_y: h.div_ceil(TILE),
         }
     }
@@ -362,11 +367,11 @@ impl Renderer {
                 &lists[row_tiles + tx],
                 pose,
                 v as f64 + 0.5,
-                &self.rays[v * w + u0..v * w + u1],
+                &self.rays[v * self.tiles_x + tx],
             );
             let cone = self
                 .filter_textures
-                .then(|| &self.cone[v * w + u0..v * w + u1]);
+                .then(|| &self.cone[v * self.tiles_x + tx]);
             row_min = row_min.min(pts.push_span(&span, u0, u1 - u0, o, cone, world, person));
         }
         row_min
@@ -395,7 +400,7 @@ impl Renderer {
             let (tx, ty) = (ti % self.tiles_x, ti / self.tiles_x);
             let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
             for v in ty * TILE..((ty + 1) * TILE).min(h) {
-                let rays = &self.rays[v * w + u0..v * w + u1];
+                let rays = &self.rays[v * self.tiles_x + tx];
                 let span = trace_span(world, person, list, pose, v as f64 + 0.5, rays);
                 for (l, m) in mask[v * w + u0..v * w + u1].iter_mut().enumerate() {
                     *m = matches!(span.hit(l), Surface::Person(_)) as u8;
@@ -419,7 +424,7 @@ with_avx2! {
         list: &[Binned],
         pose: &DronePose,
         row: f64,
-        rays: &[[f32; 3]],
+        rays: &[[f32; TILE]; 3],
     ) -> Span = trace_span_generic;
 }
 
@@ -431,7 +436,7 @@ fn trace_span_generic(
     list: &[Binned],
     pose: &DronePose,
     row: f64,
-    rays: &[[f32; 3]],
+    rays: &[[f32; TILE]; 3],
 ) -> Span {
     let o = pose.pos;
     let mut s = Span::leaving_room(world, pose, rays);
@@ -457,7 +462,7 @@ fn trace_span_generic(
             }
             Prim::Person(i) => {
                 let (t, code) = &mut *cur;
-                for l in 0..rays.len() {
+                for l in 0..TILE {
                     let d = [s.d[0][l], s.d[1][l], s.d[2][l]].map(f64::from);
                     if let Some(h) = person[i].hit(o, d)
                         && (h as f32) < t[l]
@@ -528,18 +533,17 @@ impl Span {
         }
     }
 
-    /// The span's rays (`rays` in the body frame turned by `pose`; lanes past the span repeat its
-    /// last ray, so that every lane holds a real one) and where each leaves the hall, as
+    /// The span's rays (`rays`, body frame, turned by `pose`) and where each leaves the hall, as
     /// [`World::exit_room`] gives it.
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // lanes index several arrays alike
-    fn leaving_room(world: &World, pose: &DronePose, rays: &[[f32; 3]]) -> Span {
+    fn leaving_room(world: &World, pose: &DronePose, rays: &[[f32; TILE]; 3]) -> Span {
         let mut s = Span::default();
         let m = pose.rot.0.map(|r| r.map(|x| x as f32));
-        for l in 0..TILE {
-            let r = rays[l.min(rays.len() - 1)];
-            for c in 0..3 {
-                s.d[c][l] = m[c][0] * r[0] + m[c][1] * r[1] + m[c][2] * r[2];
+        let [rx, ry, rz] = rays;
+        for c in 0..3 {
+            for l in 0..TILE {
+                s.d[c][l] = m[c][0] * rx[l] + m[c][1] * ry[l] + m[c][2] * rz[l];
             }
         }
         let (o, room) = (pose.pos, &world.room);
@@ -679,7 +683,7 @@ impl RowPoints {
         u0: usize,
         n: usize,
         o: V3,
-        cone: Option<&[f32]>,
+        cone: Option<&[f32; TILE]>,
         world: &World,
         person: &[Capsule],
     ) -> f64 {
@@ -719,7 +723,7 @@ impl RowPoints {
             }
             tex[0][l] = ua;
             tex[1][l] = vb;
-            tex[2][l] = cone.map_or(0.0, |c| c[l.min(n - 1)] * t);
+            tex[2][l] = cone.map_or(0.0, |c| c[l] * t);
             tex[3][l] = dn;
             tex[4][l] = da;
             tex[5][l] = db;
@@ -976,7 +980,7 @@ mod tests {
             for tx in 0..r.tiles_x {
                 let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
                 let list = &lists[(v / TILE) * r.tiles_x + tx];
-                let rays = &r.rays[v * w + u0..v * w + u1];
+                let rays = &r.rays[v * r.tiles_x + tx];
                 let row = v as f64 + 0.5;
                 let a = trace_span(&world, &body, list, &pose, row, rays);
                 let b = trace_span_generic(&world, &body, list, &pose, row, rays);
