@@ -214,6 +214,9 @@ pub struct AcquisitionStats {
     pub renders: usize,
     /// Of these, renders of the person's tiles alone (the person moving faster than the rest).
     pub partial_renders: usize,
+    /// Images not rendered but taken over from the one before: nobody in the scene, and the
+    /// drone, the light and the lens as they were.
+    pub still_images: usize,
     /// DVS events (ON).
     pub events_on: usize,
     /// DVS events (all).
@@ -425,7 +428,19 @@ pub fn run(
                     || t_next - full_us >= dt_camera
                     || !lens.is_empty()
                     || light != full_light;
-                if whole {
+                // A still view (no person, the drone where it was, the light and the lens as they
+                // were) is the image before, exactly.
+                let next_pose = setup.drone.pose(t_next as f64 * 1e-6);
+                let still = setup.walker.is_none()
+                    && lens.is_empty()
+                    && light == full_light
+                    && (next_pose.pos, next_pose.rot) == (pose.pos, pose.rot);
+                if still {
+                    cur.clone_from(&prev);
+                    pose = next_pose;
+                    full_us = t_next;
+                    stats.still_images += 1;
+                } else if whole {
                     (pose, body) = render_at(t_next, &mut cur, &mut world, &mut stats, None);
                     (full_us, full_depth, full_light) = (t_next, cur.min_depth_m, light);
                     fresh.fill(false);
@@ -678,6 +693,36 @@ mod tests {
         assert_eq!(st.frames, 30);
         assert_eq!(st.renders, 1 + 3 * 30, "{st:?}");
         assert!(sink.labels.iter().all(|l| l.present));
+    }
+
+    #[test]
+    fn a_still_view_without_anyone_is_rendered_once() {
+        // A drone hovering still over an empty hall: the first image is rendered and every later
+        // one taken over, so the frames differ by their noise alone and the DVS sees no edge.
+        let setup = Setup {
+            world: scene::build(Background::Wall, 4),
+            drone: DroneTrajectory::steady([0.0, 0.0, 1.5], 0.0, 0.0),
+            walker: None,
+            extra_targets: Vec::new(),
+        };
+        let cfg = SimConfig {
+            dvs: DvsConfig {
+                shot_noise_hz: 0.0,
+                leak_hz: 0.0,
+                ..DvsConfig::default()
+            },
+            ..SimConfig::quarter_resolution()
+        };
+        let mut sink = MemorySink::new();
+        let st = run("x", &setup, &cfg, &[], 0.5, 3, &mut sink, &mut |_| {}).unwrap();
+        assert_eq!((st.renders, st.frames), (1, 15), "{st:?}");
+        assert!(st.still_images >= 2 * 15, "{st:?}");
+        assert_eq!(sink.event_count, 0);
+        let mean = |f: &uavsafe_sensors::Frame| {
+            f.pixels.iter().map(|&p| p as f64).sum::<f64>() / f.pixels.len() as f64
+        };
+        let (first, last) = (mean(&sink.frames[0]), mean(&sink.frames[14]));
+        assert!(first > 20.0 && (first - last).abs() < 0.5, "{first} {last}");
     }
 
     #[test]

@@ -200,6 +200,7 @@ pub fn run_calibration(
             }
             total.duration_s += s.duration_s;
             total.renders += s.renders;
+            total.still_images += s.still_images;
             total.frames += s.frames;
             total.radar_frames += s.radar_frames;
             total.detections += s.detections;
