@@ -75,12 +75,11 @@ impl ApsSensor {
 
     /// Adds `img` with weight `dt_s` (seconds of exposure it stands for; trapezoidal integration).
     pub fn add(&mut self, img: &Image, dt_s: f64) {
-        let w = dt_s as f32;
-        for (a, c) in self.acc.iter_mut().zip(&img.rgb) {
-            a[0] += w * c[0];
-            a[1] += w * c[1];
-            a[2] += w * c[2];
-        }
+        add_scaled(
+            self.acc.as_flattened_mut(),
+            img.rgb.as_flattened(),
+            dt_s as f32,
+        );
         self.acc_s += dt_s;
     }
 
@@ -134,6 +133,19 @@ impl ApsSensor {
             format: PixelFormat::Bgr,
             pixels,
         }
+    }
+}
+
+with_avx2! {
+    /// `acc += w · x`, element by element, in lanes.
+    fn add_scaled(acc: &mut [f32], x: &[f32], w: f32) = add_scaled_generic;
+}
+
+/// See [`add_scaled`].
+#[inline(always)]
+fn add_scaled_generic(acc: &mut [f32], x: &[f32], w: f32) {
+    for (a, &x) in acc.iter_mut().zip(x) {
+        *a += w * x;
     }
 }
 

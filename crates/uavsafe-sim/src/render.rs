@@ -53,12 +53,21 @@ impl Image {
 
     /// Luminance (Rec. 601 weights) of every pixel into `out`.
     pub fn luminance_into(&self, out: &mut Vec<f32>) {
-        out.clear();
-        out.extend(
-            self.rgb
-                .iter()
-                .map(|c| 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]),
-        );
+        out.resize(self.rgb.len(), 0.0);
+        luminance_lanes(&self.rgb, out);
+    }
+}
+
+with_avx2! {
+    /// The luminance of each of `rgb` into `out`, in lanes.
+    fn luminance_lanes(rgb: &[[f32; 3]], out: &mut [f32]) = luminance_generic;
+}
+
+/// See [`luminance_lanes`].
+#[inline(always)]
+fn luminance_generic(rgb: &[[f32; 3]], out: &mut [f32]) {
+    for (o, c) in out.iter_mut().zip(rgb) {
+        *o = 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
     }
 }
 
