@@ -699,43 +699,35 @@ impl RowPoints {
         let mut x = [[0.0f32; TILE]; 3];
         let mut nrm = [[0.0f32; TILE]; 3];
         let mut tex = [[0.0f32; TILE]; 6];
-        let o32 = o.map(|c| c as f32);
+        let [o0, o1, o2] = o.map(|c| c as f32);
+        let spread = cone.unwrap_or(&[0.0; TILE]);
+        // One select per output and lane, no branches and no indexing by the axis, so that the
+        // lanes vectorise.
         for l in 0..TILE {
             let t = span.t[l];
-            let d = [span.d[0][l], span.d[1][l], span.d[2][l]];
-            let p = [o32[0] + d[0] * t, o32[1] + d[1] * t, o32[2] + d[2] * t];
+            let (d0, d1, d2) = (span.d[0][l], span.d[1][l], span.d[2][l]);
+            let (p0, p1, p2) = (o0 + d0 * t, o1 + d1 * t, o2 + d2 * t);
             let axis = span.code[l] & 3;
             let (on0, on1) = (axis == 0, axis == 1);
             let on2 = !on0 & !on1;
+            (x[0][l], x[1][l], x[2][l]) = (p0, p1, p2);
+            // The face looks back along the ray: −signum(d) on its axis.
+            nrm[0][l] = if on0 { -(1.0f32.copysign(d0)) } else { 0.0 };
+            nrm[1][l] = if on1 { -(1.0f32.copysign(d1)) } else { 0.0 };
+            nrm[2][l] = if on2 { -(1.0f32.copysign(d2)) } else { 0.0 };
             // Face axes (a, b): (1, 2) facing x, (0, 2) facing y, (0, 1) facing z.
-            let pick = |v: [f32; 3], c0: bool, c1: bool| {
-                if c0 {
-                    v[0]
-                } else if c1 {
-                    v[1]
-                } else {
-                    v[2]
-                }
+            tex[0][l] = if on0 { p1 } else { p0 };
+            tex[1][l] = if on2 { p1 } else { p2 };
+            tex[2][l] = spread[l] * t;
+            tex[3][l] = if on0 {
+                d0
+            } else if on1 {
+                d1
+            } else {
+                d2
             };
-            let dn = pick(d, on0, on1);
-            let (ua, da) = if on0 { (p[1], d[1]) } else { (p[0], d[0]) };
-            let (vb, db) = if on2 { (p[1], d[1]) } else { (p[2], d[2]) };
-            for c in 0..3 {
-                x[c][l] = p[c];
-                // The face looks back along the ray: −signum(d) on its axis.
-                let facing = [on0, on1, on2][c];
-                nrm[c][l] = if facing {
-                    -(1.0f32.copysign(d[c]))
-                } else {
-                    0.0
-                };
-            }
-            tex[0][l] = ua;
-            tex[1][l] = vb;
-            tex[2][l] = cone.map_or(0.0, |c| c[l] * t);
-            tex[3][l] = dn;
-            tex[4][l] = da;
-            tex[5][l] = db;
+            tex[4][l] = if on0 { d1 } else { d0 };
+            tex[5][l] = if on2 { d1 } else { d2 };
         }
         // All the lanes go in (the fields have a span's room past the row), so that the copies
         // have a fixed length; those past `n` are overwritten by the next span or left unread.
