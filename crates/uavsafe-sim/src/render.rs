@@ -626,6 +626,21 @@ impl Span {
     }
 }
 
+with_avx2! {
+    /// See [`RowPoints::footprints`]: `s` and `dn` become the footprints along u and v.
+    fn footprints_lanes(s: &mut [f32], dn: &mut [f32], da: &[f32], db: &[f32]) = footprints_generic;
+}
+
+/// See [`footprints_lanes`].
+#[inline(always)]
+fn footprints_generic(s: &mut [f32], dn: &mut [f32], da: &[f32], db: &[f32]) {
+    for (((s, dn), da), db) in s.iter_mut().zip(dn).zip(da).zip(db) {
+        let m = dn.abs().max(1e-3);
+        let k = *s / m;
+        (*s, *dn) = (k * (m * m + da * da).sqrt(), k * (m * m + db * db).sqrt());
+    }
+}
+
 /// The flag of [`RowPoints::what`] for the person: `PERSON | j` is capsule `j`.
 const PERSON: u32 = 1 << 31;
 
@@ -774,16 +789,7 @@ impl RowPoints {
     fn footprints(&mut self) {
         let n = self.len;
         let [_, _, s, dn, da, db] = &mut self.tex;
-        let lanes = s[..n]
-            .iter_mut()
-            .zip(&mut dn[..n])
-            .zip(&da[..n])
-            .zip(&db[..n]);
-        for (((s, dn), da), db) in lanes {
-            let m = dn.abs().max(1e-3);
-            let k = *s / m;
-            (*s, *dn) = (k * (m * m + da * da).sqrt(), k * (m * m + db * db).sqrt());
-        }
+        footprints_lanes(&mut s[..n], &mut dn[..n], &da[..n], &db[..n]);
     }
 
     /// Fills `runs`, `k` (each material's texture over its points; 1 for the person) and `e`
@@ -791,13 +797,25 @@ impl RowPoints {
     fn shade(&mut self, world: &World, lit: &Lighting) {
         self.footprints();
         let n = self.len;
+        // The runs' ends, looked for a chunk of points at a time: most chunks hold none.
         self.runs.clear();
+        let what = &self.what[..n];
         let mut b = 0;
-        for i in 1..=n {
-            if i == n || self.what[i] != self.what[b] {
-                self.runs.push((self.what[b], b as u32, i as u32, 0));
-                b = i;
+        for chunk in (1..n).step_by(TILE) {
+            let ends = chunk..(chunk + TILE).min(n);
+            let same = what[ends.clone()].iter().zip(&what[chunk - 1..]);
+            if same.fold(true, |q, (a, b)| q & (a == b)) {
+                continue;
             }
+            for i in ends {
+                if what[i] != what[i - 1] {
+                    self.runs.push((what[b], b as u32, i as u32, 0));
+                    b = i;
+                }
+            }
+        }
+        if n > 0 {
+            self.runs.push((what[b], b as u32, n as u32, 0));
         }
         match self.runs[..] {
             [] => {}
