@@ -363,6 +363,7 @@ impl Renderer {
         let o = pose.pos;
         let row_tiles = (v / TILE) * self.tiles_x;
         let mut row_min = f64::INFINITY;
+        let mut span = Span::default();
         for tx in 0..self.tiles_x {
             if let Some(f) = filter
                 && !f[row_tiles + tx]
@@ -370,13 +371,14 @@ impl Renderer {
                 continue;
             }
             let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
-            let span = trace_span(
+            trace_span(
                 world,
                 person,
                 &lists[row_tiles + tx],
                 pose,
                 v as f64 + 0.5,
                 &self.rays[v * self.tiles_x + tx],
+                &mut span,
             );
             let cone = self
                 .filter_textures
@@ -402,6 +404,7 @@ impl Renderer {
             return;
         }
         let lists = self.tile_lists(world, pose, person);
+        let mut span = Span::default();
         for (ti, list) in lists.iter().enumerate() {
             if !list.iter().any(|(_, p, _)| matches!(p, Prim::Person(_))) {
                 continue;
@@ -410,7 +413,7 @@ impl Renderer {
             let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
             for v in ty * TILE..((ty + 1) * TILE).min(h) {
                 let rays = &self.rays[v * self.tiles_x + tx];
-                let span = trace_span(world, person, list, pose, v as f64 + 0.5, rays);
+                trace_span(world, person, list, pose, v as f64 + 0.5, rays, &mut span);
                 for (l, m) in mask[v * w + u0..v * w + u1].iter_mut().enumerate() {
                     *m = matches!(span.hit(l), Surface::Person(_)) as u8;
                 }
@@ -434,7 +437,8 @@ with_avx2! {
         pose: &DronePose,
         row: f64,
         rays: &[[f32; TILE]; 3],
-    ) -> Span = trace_span_generic;
+        s: &mut Span,
+    ) = trace_span_generic;
 }
 
 /// See [`trace_span`].
@@ -446,9 +450,10 @@ fn trace_span_generic(
     pose: &DronePose,
     row: f64,
     rays: &[[f32; TILE]; 3],
-) -> Span {
+    s: &mut Span,
+) {
     let o = pose.pos;
-    let mut s = Span::leaving_room(world, pose, rays);
+    s.leave_room(world, pose, rays);
     // Each box's test reads the hits from one buffer and writes them whole to the other: hits
     // updated in place are stored under a mask, which some CPUs take slowly.
     let mut bufs = [(s.t, s.code), ([0.0; TILE], [0; TILE])];
@@ -485,7 +490,6 @@ fn trace_span_generic(
         }
     }
     (s.t, s.code) = *cur;
-    s
 }
 
 /// Distances and codes of the lanes' nearest hits so far.
@@ -542,12 +546,12 @@ impl Span {
         }
     }
 
-    /// The span's rays (`rays`, body frame, turned by `pose`) and where each leaves the hall, as
-    /// [`World::exit_room`] gives it.
+    /// Sets the span to its rays (`rays`, body frame, turned by `pose`) and where each leaves the
+    /// hall, as [`World::exit_room`] gives it.
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // lanes index several arrays alike
-    fn leaving_room(world: &World, pose: &DronePose, rays: &[[f32; TILE]; 3]) -> Span {
-        let mut s = Span::default();
+    fn leave_room(&mut self, world: &World, pose: &DronePose, rays: &[[f32; TILE]; 3]) {
+        let s = self;
         let m = pose.rot.0.map(|r| r.map(|x| x as f32));
         let [rx, ry, rz] = rays;
         for c in 0..3 {
@@ -580,7 +584,6 @@ impl Span {
             s.t[l] = t;
             s.code[l] = code;
         }
-        s
     }
 
     /// The slab test of box `b` against every lane (see [`crate::world::Aabb::hit`]): a ray
@@ -1001,8 +1004,9 @@ mod tests {
                 let list = &lists[(v / TILE) * r.tiles_x + tx];
                 let rays = &r.rays[v * r.tiles_x + tx];
                 let row = v as f64 + 0.5;
-                let a = trace_span(&world, &body, list, &pose, row, rays);
-                let b = trace_span_generic(&world, &body, list, &pose, row, rays);
+                let (mut a, mut b) = (Span::default(), Span::default());
+                trace_span(&world, &body, list, &pose, row, rays, &mut a);
+                trace_span_generic(&world, &body, list, &pose, row, rays, &mut b);
                 for l in 0..u1 - u0 {
                     assert_eq!((a.t[l].to_bits(), a.code[l]), (b.t[l].to_bits(), b.code[l]));
                     people += matches!(a.hit(l), Surface::Person(_)) as usize;
