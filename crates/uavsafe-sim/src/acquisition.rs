@@ -430,14 +430,12 @@ pub fn run(
                     || light != full_light;
                 // A still view (no person, the drone where it was, the light and the lens as they
                 // were) is the image before, exactly.
-                let next_pose = setup.drone.pose(t_next as f64 * 1e-6);
-                let still = setup.walker.is_none()
-                    && lens.is_empty()
-                    && light == full_light
-                    && (next_pose.pos, next_pose.rot) == (pose.pos, pose.rot);
-                if still {
+                let still = (setup.walker.is_none() && lens.is_empty() && light == full_light)
+                    .then(|| setup.drone.pose(t_next as f64 * 1e-6))
+                    .filter(|next| (next.pos, next.rot) == (pose.pos, pose.rot));
+                if let Some(next) = still {
                     cur.clone_from(&prev);
-                    pose = next_pose;
+                    pose = next;
                     full_us = t_next;
                     stats.still_images += 1;
                 } else if whole {

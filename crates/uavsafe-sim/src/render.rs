@@ -327,17 +327,19 @@ impl Renderer {
                         0 => world.materials[what as usize].albedo,
                         _ => person[(what & !PERSON) as usize].colour,
                     };
-                    let lanes = pts.k[b..e].iter().zip(&pts.e[b..e]);
+                    let pixels = pts.k[b..e].iter().zip(&pts.e[b..e]);
+                    let pixels = pixels.map(|(&k, &e)| [c[0] * k * e, c[1] * k * e, c[2] * k * e]);
+                    let is_person = (what & PERSON != 0) as u8;
                     if filter.is_none() {
                         // Every pixel of the row, in order.
-                        for (px, (&k, &e)) in rgb_row[b..e].iter_mut().zip(lanes) {
-                            *px = [c[0] * k * e, c[1] * k * e, c[2] * k * e];
+                        for (px, rgb) in rgb_row[b..e].iter_mut().zip(pixels) {
+                            *px = rgb;
                         }
-                        mask_row[b..e].fill((what & PERSON != 0) as u8);
+                        mask_row[b..e].fill(is_person);
                     } else {
-                        for (&u, (&k, &e)) in pts.col[b..e].iter().zip(lanes) {
-                            rgb_row[u as usize] = [c[0] * k * e, c[1] * k * e, c[2] * k * e];
-                            mask_row[u as usize] = (what & PERSON != 0) as u8;
+                        for (&u, rgb) in pts.col[b..e].iter().zip(pixels) {
+                            rgb_row[u as usize] = rgb;
+                            mask_row[u as usize] = is_person;
                         }
                     }
                 }
@@ -644,6 +646,9 @@ fn footprints_generic(s: &mut [f32], dn: &mut [f32], da: &[f32], db: &[f32]) {
     }
 }
 
+/// The place in [`RowPoints::gathered`] of a run shaded where it lies.
+const NOT_GATHERED: u32 = u32::MAX;
+
 /// The flag of [`RowPoints::what`] for the person: `PERSON | j` is capsule `j`.
 const PERSON: u32 = 1 << 31;
 
@@ -671,13 +676,15 @@ struct RowPoints {
     k: Vec<f32>,
     /// Irradiance.
     e: Vec<f32>,
-    /// The row's runs of points of one surface (`what`, begin, end) and where each run's points
-    /// sit in `gathered`, each material's together: `tex`'s first four, then their factors.
+    /// The row's runs of points of one surface (`what`, begin, end) and, for a material of
+    /// several runs, where the run's points sit in `gathered` (else [`NOT_GATHERED`]), each
+    /// material's together: `tex`'s first four, then their factors.
     runs: Vec<(u32, u32, u32, u32)>,
     gathered: [Vec<f32>; 5],
-    /// The row's materials (the person's capsules as one), each with its count of points, then
-    /// where its points begin in `gathered` and where the next run's go.
-    materials: Vec<(u32, usize, usize)>,
+    /// The row's materials (not the person), each with its count of points (then, if gathered,
+    /// where its points begin in `gathered`), its count of runs, and where its next gathered run
+    /// goes.
+    materials: Vec<(u32, usize, usize, usize)>,
 }
 
 impl RowPoints {
@@ -812,24 +819,15 @@ impl RowPoints {
             }
             for i in ends {
                 if what[i] != what[i - 1] {
-                    self.runs.push((what[b], b as u32, i as u32, 0));
+                    self.runs.push((what[b], b as u32, i as u32, NOT_GATHERED));
                     b = i;
                 }
             }
         }
         if n > 0 {
-            self.runs.push((what[b], b as u32, n as u32, 0));
+            self.runs.push((what[b], b as u32, n as u32, NOT_GATHERED));
         }
-        match self.runs[..] {
-            [] => {}
-            [(m, ..)] if m & PERSON == 0 => {
-                // One surface across the row: no gathering.
-                let [u, v, wu, wv, ..] = &self.tex;
-                let (u, v, wu, wv) = (&u[..n], &v[..n], &wu[..n], &wv[..n]);
-                world.materials[m as usize].shade_into(u, v, wu, wv, &mut self.k[..n]);
-            }
-            _ => self.shade_gathered(world),
-        }
+        self.shade_runs(world);
         let [px, py, pz] = &self.p;
         let [nx, ny, nz] = &self.n;
         lit.irradiance_into(
@@ -839,51 +837,57 @@ impl RowPoints {
         );
     }
 
-    /// `k` for a row of several runs: each material's runs gathered, shaded together and put
-    /// back; the person's points take 1.
-    fn shade_gathered(&mut self, world: &World) {
-        // Each material's count of points, then where its points begin.
+    /// `k` over the row's runs: a material of one run is shaded where its points lie, the runs of
+    /// a material of several gathered, shaded together and put back; the person's points take 1.
+    fn shade_runs(&mut self, world: &World) {
+        // Each material's count of points and of runs.
         self.materials.clear();
-        let material = |what: u32| if what & PERSON != 0 { PERSON } else { what };
         for &(what, b, e, _) in &self.runs {
-            let m = material(what);
-            match self.materials.iter_mut().find(|x| x.0 == m) {
-                Some((_, c, _)) => *c += (e - b) as usize,
-                None => self.materials.push((m, (e - b) as usize, 0)),
+            let len = (e - b) as usize;
+            if what & PERSON != 0 {
+                self.k[b as usize..e as usize].fill(1.0);
+                continue;
+            }
+            match self.materials.iter_mut().find(|x| x.0 == what) {
+                Some(x) => (x.1, x.2) = (x.1 + len, x.2 + 1),
+                None => self.materials.push((what, len, 1, 0)),
             }
         }
+        // Where the gathered materials' points begin (the count becomes the begin, and the next
+        // run goes to the last field).
         let mut begin = 0;
-        for (_, c, next) in &mut self.materials {
-            (*c, *next, begin) = (begin, begin, begin + *c);
+        for x in self.materials.iter_mut().filter(|x| x.2 > 1) {
+            (x.1, x.3, begin) = (begin, begin, begin + x.1);
         }
+        let tex = &self.tex;
         for run in &mut self.runs {
-            let m = material(run.0);
-            let Some((_, _, next)) = self.materials.iter_mut().find(|x| x.0 == m) else {
+            let (b, e) = (run.1 as usize, run.2 as usize);
+            let Some(x) = self.materials.iter_mut().find(|x| x.0 == run.0) else {
                 continue;
             };
-            let (b, e) = (run.1 as usize, run.2 as usize);
-            run.3 = *next as u32;
-            for (g, t) in self.gathered.iter_mut().zip(&self.tex[..4]) {
-                g[*next..*next + e - b].copy_from_slice(&t[b..e]);
+            if x.2 == 1 {
+                let (u, v, wu, wv) = (&tex[0][b..e], &tex[1][b..e], &tex[2][b..e], &tex[3][b..e]);
+                world.materials[x.0 as usize].shade_into(u, v, wu, wv, &mut self.k[b..e]);
+                continue;
             }
-            *next += e - b;
+            run.3 = x.3 as u32;
+            for (g, t) in self.gathered.iter_mut().zip(&tex[..4]) {
+                g[x.3..x.3 + e - b].copy_from_slice(&t[b..e]);
+            }
+            x.3 += e - b;
         }
         let [gu, gv, gwu, gwv, gk] = &mut self.gathered;
-        for &(m, b, end) in &self.materials {
+        for &(m, b, _, end) in self.materials.iter().filter(|x| x.2 > 1) {
             let r = b..end;
-            if m == PERSON {
-                gk[r].fill(1.0);
-            } else {
-                let (u, v, wu, wv) = (
-                    &gu[r.clone()],
-                    &gv[r.clone()],
-                    &gwu[r.clone()],
-                    &gwv[r.clone()],
-                );
-                world.materials[m as usize].shade_into(u, v, wu, wv, &mut gk[r]);
-            }
+            let (u, v, wu, wv) = (
+                &gu[r.clone()],
+                &gv[r.clone()],
+                &gwu[r.clone()],
+                &gwv[r.clone()],
+            );
+            world.materials[m as usize].shade_into(u, v, wu, wv, &mut gk[r]);
         }
-        for &(_, b, e, g) in &self.runs {
+        for &(_, b, e, g) in self.runs.iter().filter(|r| r.3 != NOT_GATHERED) {
             let (b, e, g) = (b as usize, e as usize, g as usize);
             self.k[b..e].copy_from_slice(&gk[g..g + e - b]);
         }
