@@ -259,18 +259,19 @@ fn one() -> usize {
 }
 
 /// Training samples (forward, berHu, backward, Adam step) per CPU-second and input pixel ×
-/// pixels, end to end: the quick preset's training stage (q8 on this project's 2-core AMD machine,
-/// `timings.json`) took 2 010 CPU-s for 2.350e5 box and 0.864e5 presence sample-epochs and
-/// 0.540e5 validation passes, 140 samples per CPU-second at 65×86. `uavsafe bench train --height 65
-/// --width 86` gives 175 on the same machine: it leaves out reading the tensors, augmentation,
+/// pixels, end to end: the quick preset's training stage with 3 seeds (a 2-core AMD EPYC with
+/// AVX-512, Zen 5; the build of commit 48d02bb, `timings.json`) took 1 599 CPU-s for 3.525e5 box
+/// and 1.296e5 presence sample-epochs and 0.810e5 validation passes, 264 samples per CPU-second
+/// at 65×86. `uavsafe bench train --height 65 --width 86 --steps 20` gave 300 on the same machine
+/// just before (median of 294, 300 and 368): it leaves out reading the tensors, augmentation,
 /// modality dropout, validation bookkeeping and checkpoints. The cost scales with the pixel count.
-const TRAIN_SAMPLE_PIXELS_PER_CPU_S: f64 = 140.0 * 65.0 * 86.0;
+const TRAIN_SAMPLE_PIXELS_PER_CPU_S: f64 = 264.0 * 65.0 * 86.0;
 /// `uavsafe bench train --height 65 --width 86` (batch 16, flex, 2 threads) on the machine whose
 /// rates the cost model holds (see [`TRAIN_SAMPLE_PIXELS_PER_CPU_S`]), samples per second. A
 /// machine's own figure scales the whole estimate ([`PlanEstimate::on_machine`]): between two
 /// machines of this project that gave 182 and 261, every stage of the quick preset (simulation,
 /// training, prediction) took 1.26–1.35× as long on the slower.
-pub const REFERENCE_BENCH_SAMPLES_PER_S: f64 = 175.0;
+pub const REFERENCE_BENCH_SAMPLES_PER_S: f64 = 300.0;
 /// The input of that benchmark, height × width.
 pub const REFERENCE_BENCH_INPUT: (usize, usize) = (65, 86);
 /// The share of frames with a person in view in a simulated acquisition of the quick preset's
@@ -279,9 +280,10 @@ pub const REFERENCE_BENCH_INPUT: (usize, usize) = (65, 86);
 const PRESENT_SHARE: f64 = 0.68;
 /// A phase-2 (presence) or test sample costs a forward pass, about a third of a training step.
 const FORWARD_FRACTION: f64 = 1.0 / 3.0;
-/// Simulator CPU-seconds per simulated second of one acquisition (measured: f-aisles-1, 6 s,
-/// 11.5–12.9 CPU-s with and without each test condition).
-const SIM_CPU_S_PER_S: f64 = 2.1;
+/// Simulator CPU-seconds per simulated second of one acquisition, on the machine and build of
+/// [`TRAIN_SAMPLE_PIXELS_PER_CPU_S`]: the quick preset simulated 30 × 8 s and the 24 s
+/// calibration in 124 CPU-s (0.47 per second), its test conditions 3 × 24 s in 42 (0.58).
+const SIM_CPU_S_PER_S: f64 = 0.5;
 /// Seconds the calibration recording lasts (4 heights × 6 spots × 1 s hold).
 const CALIBRATION_S: f64 = 24.0;
 /// Frames per second of the RGB camera (DESIGN.md: 30 FPS APS).
@@ -825,8 +827,11 @@ impl ExperimentPlan {
     ///   after 24 + 6, its validation peak F1 rising from 0.36 to 0.47 (BlackIn 0.29 to 0.49),
     ///   while RGB-only was at 0.55 and 0.64 already after 12 + 2; at 48 + 8 SAUL's best
     ///   validation peak F1 rose further (seeds 0 and 1: 0.40 and 0.51 at 16 + 4, 0.48 and 0.52).
-    ///   So the preset trains about as long as the 30-minute budget holds with two seeds, with
-    ///   minutes to spare for a slower machine: 24 + 6 on flex's Fire and pool operations.
+    ///   So the preset trains about as long as the 30-minute budget held with two seeds, with
+    ///   minutes to spare for a slower machine: 24 + 6 on flex's Fire and pool operations. With
+    ///   the third seed the whole job took 17 min 16 s on a 2-core Zen 5 with AVX-512; the
+    ///   2-seed job had taken 16 min 39 s on the 2-core AVX2 EPYC, where 3 seeds would take
+    ///   about 24 (half the training and prediction again).
     /// - One half cosine over each phase ([`LrSchedule::Cosine`]). Restarting it at SAUL's second
     ///   stage ([`LrSchedule::CosinePerStage`]) helped models trained from random weights (seed 0,
     ///   18 + 4 epochs: validation peak F1 0.39 against 0.35), but a warm-started SAUL lost at the
@@ -850,8 +855,11 @@ impl ExperimentPlan {
     ///   the mean over the two seeds of the kept validation score (all sensors and RGB fault):
     ///   SAUL 0.497 → 0.589, BlackIn 0.595 → 0.587, early fusion 0.619 → 0.603; over the three
     ///   0.570 → 0.593.
-    /// - 2 seeds, 5 models, 7 sensor combinations and the 3 test conditions of
-    ///   [`TestCondition::standard`].
+    /// - 3 seeds, 5 models, 7 sensor combinations and the 3 test conditions of
+    ///   [`TestCondition::standard`]. The bootstrap draws the seeds with replacement, and two
+    ///   seeds give it three distinct draws: it saw too little of the seeds' spread, so that
+    ///   recordings changed by a new noise draw flipped verdicts between runs whose intervals
+    ///   had excluded zero (README.md). A third seed costs half the training again.
     pub fn quick() -> Self {
         ExperimentPlan {
             preset: "quick".into(),
@@ -865,7 +873,7 @@ impl ExperimentPlan {
             epochs_presence: 6,
             batch_size: 16,
             learning_rate: 1e-3,
-            seeds: vec![0, 1],
+            seeds: vec![0, 1, 2],
             folds: FoldPlan::Quick,
             quick_tests: 3,
             validation: 3,
@@ -1059,7 +1067,7 @@ mod tests {
         );
         // 30 acquisitions: 3 test, 3 validation, 24 training.
         assert_eq!(f.1, 24);
-        assert_eq!(e.runs, 10);
+        assert_eq!(e.runs, 15);
         // The README promises 30 minutes on 2 cores; the plan aims at 28 by its own cost model.
         assert!(e.wall_hours_2_cores * 60.0 <= 28.0, "{}", e.to_text());
         let d = p.deviations().join("\n");
@@ -1112,7 +1120,7 @@ mod tests {
         assert!((slow.cpu_hours / e.cpu_hours - 2.0).abs() < 1e-12);
         assert!((slow.wall_hours_2_cores / e.wall_hours_2_cores - 2.0).abs() < 1e-12);
         assert!(
-            slow.to_text().contains("88 samples/s"),
+            slow.to_text().contains("150 samples/s"),
             "{}",
             slow.to_text()
         );
