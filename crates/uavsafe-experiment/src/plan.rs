@@ -828,10 +828,7 @@ impl ExperimentPlan {
     ///   while RGB-only was at 0.55 and 0.64 already after 12 + 2; at 48 + 8 SAUL's best
     ///   validation peak F1 rose further (seeds 0 and 1: 0.40 and 0.51 at 16 + 4, 0.48 and 0.52).
     ///   So the preset trains about as long as the 30-minute budget held with two seeds, with
-    ///   minutes to spare for a slower machine: 24 + 6 on flex's Fire and pool operations. With
-    ///   the third seed the whole job took 17 min 16 s on a 2-core Zen 5 with AVX-512; the
-    ///   2-seed job had taken 16 min 39 s on the 2-core AVX2 EPYC, where 3 seeds would take
-    ///   about 24 (half the training and prediction again).
+    ///   minutes to spare for a slower machine: 24 + 6 on flex's Fire and pool operations.
     /// - One half cosine over each phase ([`LrSchedule::Cosine`]). Restarting it at SAUL's second
     ///   stage ([`LrSchedule::CosinePerStage`]) helped models trained from random weights (seed 0,
     ///   18 + 4 epochs: validation peak F1 0.39 against 0.35), but a warm-started SAUL lost at the
@@ -856,10 +853,11 @@ impl ExperimentPlan {
     ///   SAUL 0.497 → 0.589, BlackIn 0.595 → 0.587, early fusion 0.619 → 0.603; over the three
     ///   0.570 → 0.593.
     /// - 3 seeds, 5 models, 7 sensor combinations and the 3 test conditions of
-    ///   [`TestCondition::standard`]. The bootstrap draws the seeds with replacement, and two
-    ///   seeds give it three distinct draws: it saw too little of the seeds' spread, so that
-    ///   recordings changed by a new noise draw flipped verdicts between runs whose intervals
-    ///   had excluded zero (README.md). A third seed costs half the training again.
+    ///   [`TestCondition::standard`]. Three because the bootstrap draws the seeds with
+    ///   replacement, and two give it only three distinct draws (DESIGN.md §8). The third
+    ///   seed adds half the training and prediction again: the whole job took 17 min 16 s on a
+    ///   2-core Zen 5 with AVX-512; with two seeds it had taken 16 min 39 s on the 2-core AVX2
+    ///   EPYC, where three should take about 24.
     pub fn quick() -> Self {
         ExperimentPlan {
             preset: "quick".into(),
@@ -1120,7 +1118,10 @@ mod tests {
         assert!((slow.cpu_hours / e.cpu_hours - 2.0).abs() < 1e-12);
         assert!((slow.wall_hours_2_cores / e.wall_hours_2_cores - 2.0).abs() < 1e-12);
         assert!(
-            slow.to_text().contains("150 samples/s"),
+            slow.to_text().contains(&format!(
+                "{:.0} samples/s",
+                REFERENCE_BENCH_SAMPLES_PER_S / 2.0
+            )),
             "{}",
             slow.to_text()
         );
