@@ -7,6 +7,13 @@
 //! IMU, triggers), (2) event packets only (verify + decode the decompressed EVTS flatbuffers
 //! into `Vec<Event>`). Criterion reports each; a summary with events/s and ratios follows.
 //! Run: `cargo bench -p uavsafe-sensors --bench aedat_decode`.
+//!
+//! Both decoders run under the `uavsafe` binary's glibc allocator policy (`uavsafe-cli`'s
+//! `malloc.rs`), as `uavsafe bench all` and every command do. Under glibc's defaults each
+//! read-ahead batch's decoded frames (about 1 MiB) are freed together, the heap top is trimmed
+//! and the next batch faults its pages in again: our reader then takes several times as long.
+//! Set any of the policy's environment variables (`GLIBC_TUNABLES=` for glibc's defaults) to
+//! measure that instead.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -14,6 +21,9 @@ use std::time::{Duration, Instant};
 use criterion::{Criterion, Throughput};
 use uavsafe_sensors::Event;
 use uavsafe_sensors::aedat::{AedatReader, Packet, decode_event_packet};
+
+#[path = "../../uavsafe-cli/src/malloc.rs"]
+mod malloc;
 
 const FILE: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
@@ -123,6 +133,7 @@ fn rate(min: Duration, mut f: impl FnMut() -> usize) -> f64 {
 }
 
 fn main() {
+    let policy = malloc::keep_freed_memory();
     let n_events = ours_file();
     assert_eq!(n_events, aedat_file());
     let bufs = event_buffers();
@@ -148,9 +159,15 @@ fn main() {
         rate(t, || aedat_events(&bufs)),
     );
     println!(
-        "summary ({n_events} events in {} event packets; uavsafe on {} rayon threads, aedat on one):",
+        "summary ({n_events} events in {} event packets; uavsafe on {} rayon threads, aedat on one; \
+         allocator: {}):",
         bufs.len(),
-        rayon::current_num_threads()
+        rayon::current_num_threads(),
+        if policy {
+            "the uavsafe binary's policy"
+        } else {
+            "as the environment or the platform sets it"
+        }
     );
     println!(
         "  whole file:    uavsafe {:8.2} M events/s   aedat 1.3.3 {:8.2} M events/s   ratio {:.2}x",
