@@ -9,6 +9,8 @@
 //! 10.1–10.7 → 12.0–12.3 samples/s (`uavsafe bench train --batch 16`, 2 threads), the same peak
 //! resident memory. The same holds for libtorch's allocations under `tch`, which go through glibc
 //! too. The trade: memory freed after a peak stays with the process until it exits.
+//!
+//! `uavsafe-sensors`' AEDAT bench includes this file (`#[path]`) to decode under the same policy.
 
 /// Environment variables through which a user sets glibc's allocator policy themselves.
 const USER_SETTINGS: [&str; 5] = [
