@@ -35,8 +35,8 @@ pub struct AedatReader<R> {
     compression: Compression,
     data_table_position: Option<u64>,
     streams: Vec<StreamInfo>,
-    /// The 8-byte packet header being read.
-    head: Vec<u8>,
+    /// Bytes read past the last batch's packets (the start of the next), for the next batch.
+    carry: Vec<u8>,
     finished: bool,
     packet_end: u64,
     read_ahead: usize,
@@ -46,17 +46,25 @@ pub struct AedatReader<R> {
     ready: VecDeque<(u64, u64, Result<Packet, AedatError>)>,
     /// The framing error that ended the last batch, returned after its packets.
     pending: Option<AedatError>,
-    /// Payload buffers to reuse.
+    /// Batch buffers to reuse.
     spare: Vec<Vec<u8>>,
     /// The batch read while the one before it was decoded, not yet decoded itself.
-    next_raw: Option<Vec<RawPacket>>,
+    next_raw: Option<RawBatch>,
 }
 
-/// A packet read from the input but not yet decompressed and decoded.
+/// Packets read from the input but not yet decompressed and decoded: their bytes, read with as
+/// few reads as the read-ahead allows straight into one buffer, and where each payload lies in it.
+#[derive(Default)]
+struct RawBatch {
+    data: Vec<u8>,
+    packets: Vec<RawPacket>,
+}
+
+/// One packet of a [`RawBatch`].
 struct RawPacket {
     at: u64,
     stream: i32,
-    raw: Vec<u8>,
+    payload: std::ops::Range<usize>,
 }
 
 /// How many compressed bytes [`AedatReader`] reads ahead by default and decodes in parallel.
@@ -186,7 +194,7 @@ impl<R: Read> AedatReader<R> {
             compression,
             data_table_position,
             streams,
-            head: Vec::new(),
+            carry: Vec::new(),
             finished: false,
             packet_end: data_start,
             read_ahead: DEFAULT_READ_AHEAD,
@@ -260,13 +268,13 @@ impl<R: Read> AedatReader<R> {
             None if more(self) => self.read_batch(),
             None => return,
         };
-        if current.is_empty() {
+        if current.packets.is_empty() {
             return;
         }
         let pipelined = self.read_ahead > 0 && rayon::current_num_threads() > 1 && more(self);
         let (streams, name) = (self.streams.clone(), self.name.clone());
         let compression = self.compression;
-        let decode = |batch: &[RawPacket]| decode_batch(&streams, compression, &name, batch);
+        let decode = |batch: &RawBatch| decode_batch(&streams, compression, &name, batch);
         let done = if pipelined {
             let mut done = Vec::new();
             let next = rayon::in_place_scope(|scope| {
@@ -279,24 +287,26 @@ impl<R: Read> AedatReader<R> {
             decode(&current)
         };
         self.ready.extend(done);
-        self.spare.extend(
-            current
-                .into_iter()
-                .map(|p| p.raw)
-                .filter(|r| r.capacity() <= KEEP_SCRATCH),
-        );
+        if current.data.capacity() <= KEEP_SCRATCH {
+            self.spare.push(current.data);
+        }
     }
 
     /// Reads packets up to the read-ahead, and while the sum of their decompressed bounds stays
     /// within [`MAX_PACKET_BYTES`] (a packet that would pass either waits for the next batch, unless
     /// it is the first). A framing error ends the batch and waits in `pending`.
-    fn read_batch(&mut self) -> Vec<RawPacket> {
-        let mut batch: Vec<RawPacket> = Vec::new();
+    fn read_batch(&mut self) -> RawBatch {
+        let mut data = self.spare.pop().unwrap_or_default();
+        data.clear();
+        data.append(&mut self.carry);
+        let mut packets: Vec<RawPacket> = Vec::new();
+        // Where the next unread byte of `data` is.
+        let mut cur = 0usize;
         let (mut bytes, mut bound) = (0usize, 0u64);
         loop {
             let header = match self.peeked.take() {
                 Some(h) => Ok(Some(h)),
-                None => self.read_header(),
+                None => self.read_header(&mut data, &mut cur),
             };
             let (at, stream, size) = match header {
                 Ok(Some(h)) => h,
@@ -309,32 +319,53 @@ impl<R: Read> AedatReader<R> {
             // The batch's decompressed bound stays that of one packet (at most
             // MAX_PACKET_BYTES), whatever the compression's ratio.
             let b = self.compression.max_decompressed(size as u64);
-            if !batch.is_empty() && (bytes + size > self.read_ahead || bound + b > MAX_PACKET_BYTES)
+            if !packets.is_empty()
+                && (bytes + size > self.read_ahead || bound + b > MAX_PACKET_BYTES)
             {
                 self.peeked = Some((at, stream, size));
                 break;
             }
-            match self.read_payload(at, stream, size) {
+            match self.read_payload(at, stream, size, &mut data, &mut cur) {
                 Ok(p) => {
                     bytes += size;
                     bound += b;
-                    batch.push(p);
+                    packets.push(p);
                 }
                 Err(e) => {
                     self.pending = Some(e);
                     break;
                 }
             }
-            if bytes >= self.read_ahead || batch.len() >= MAX_BATCH {
+            if bytes >= self.read_ahead || packets.len() >= MAX_BATCH {
                 break;
             }
         }
-        batch
+        // What was read past this batch's packets starts the next one (at most a packet, since
+        // reads ahead stop at the read-ahead).
+        self.carry.extend_from_slice(&data[cur..]);
+        RawBatch { data, packets }
+    }
+
+    /// Reads from the input until `data` holds `need` bytes or the input ends: as one read of up
+    /// to the read-ahead where that is more, straight into `data`, which grows only with the bytes
+    /// that arrive (a size from an untrusted header never allocates ahead of them).
+    fn fill(&mut self, data: &mut Vec<u8>, need: usize) -> std::io::Result<()> {
+        while data.len() < need {
+            let want = (need - data.len()).max(self.read_ahead.saturating_sub(data.len()));
+            if (&mut self.inner).take(want as u64).read_to_end(data)? == 0 {
+                break;
+            }
+        }
+        Ok(())
     }
 
     /// Reads the next 8-byte packet header: `(offset, stream, size)`, or `None` at the end of the
     /// packets. Every framing error ends the reader.
-    fn read_header(&mut self) -> Result<Option<(u64, i32, usize)>, AedatError> {
+    fn read_header(
+        &mut self,
+        data: &mut Vec<u8>,
+        cur: &mut usize,
+    ) -> Result<Option<(u64, i32, usize)>, AedatError> {
         if self.finished {
             return Ok(None);
         }
@@ -356,13 +387,11 @@ impl<R: Read> AedatReader<R> {
                 );
             }
         }
-        let got = match read_up_to(&mut self.inner, 8, &mut self.head) {
-            Ok(g) => g,
-            Err(e) => {
-                self.finished = true;
-                return Err(AedatError::io(&self.name, at, e));
-            }
-        };
+        if let Err(e) = self.fill(data, *cur + 8) {
+            self.finished = true;
+            return Err(AedatError::io(&self.name, at, e));
+        }
+        let got = (data.len() - *cur).min(8);
         if got == 0 {
             if let Some(dtp) = self.data_table_position {
                 return fail(
@@ -385,7 +414,8 @@ impl<R: Read> AedatReader<R> {
                 ),
             );
         }
-        let h = &self.head;
+        let h = &data[*cur..*cur + 8];
+        *cur += 8;
         let stream = i32::from_le_bytes([h[0], h[1], h[2], h[3]]);
         let size = i32::from_le_bytes([h[4], h[5], h[6], h[7]]);
         if size <= 0 || size as u64 > MAX_PACKET_BYTES {
@@ -412,16 +442,20 @@ impl<R: Read> AedatReader<R> {
     }
 
     /// Reads the payload of the packet whose header [`Self::read_header`] gave.
-    fn read_payload(&mut self, at: u64, stream: i32, size: usize) -> Result<RawPacket, AedatError> {
+    fn read_payload(
+        &mut self,
+        at: u64,
+        stream: i32,
+        size: usize,
+        data: &mut Vec<u8>,
+        cur: &mut usize,
+    ) -> Result<RawPacket, AedatError> {
         let payload_at = at + 8;
-        let mut raw = self.spare.pop().unwrap_or_default();
-        let got = match read_up_to(&mut self.inner, size as u64, &mut raw) {
-            Ok(g) => g,
-            Err(e) => {
-                self.finished = true;
-                return Err(AedatError::io(&self.name, payload_at, e));
-            }
-        };
+        if let Err(e) = self.fill(data, *cur + size) {
+            self.finished = true;
+            return Err(AedatError::io(&self.name, payload_at, e));
+        }
+        let got = (data.len() - *cur).min(size);
         if got < size {
             self.finished = true;
             return Err(AedatError::format(
@@ -432,8 +466,14 @@ impl<R: Read> AedatReader<R> {
                 ),
             ));
         }
+        let payload = *cur..*cur + size;
+        *cur += size;
         self.pos = payload_at + size as u64;
-        Ok(RawPacket { at, stream, raw })
+        Ok(RawPacket {
+            at,
+            stream,
+            payload,
+        })
     }
 }
 
@@ -633,24 +673,26 @@ fn decode_batch(
     streams: &[StreamInfo],
     compression: Compression,
     name: &str,
-    batch: &[RawPacket],
+    batch: &RawBatch,
 ) -> Vec<(u64, u64, Result<Packet, AedatError>)> {
     let decode = |p: &RawPacket| {
+        let raw = &batch.data[p.payload.clone()];
         let r = SCRATCH.with_borrow_mut(|buf| {
-            let r = decode_packet(streams, compression, name, p.stream, p.at + 8, &p.raw, buf);
+            let r = decode_packet(streams, compression, name, p.stream, p.at + 8, raw, buf);
             if buf.len() > KEEP_SCRATCH {
                 *buf = Vec::new();
             }
             r
         });
-        (p.at, p.at + 8 + p.raw.len() as u64, r)
+        (p.at, p.at + 8 + raw.len() as u64, r)
     };
-    if batch.len() > 1 && rayon::current_num_threads() > 1 {
-        let mut done = Vec::with_capacity(batch.len());
-        batch.par_iter().map(decode).collect_into_vec(&mut done);
+    let packets = &batch.packets;
+    if packets.len() > 1 && rayon::current_num_threads() > 1 {
+        let mut done = Vec::with_capacity(packets.len());
+        packets.par_iter().map(decode).collect_into_vec(&mut done);
         done
     } else {
-        batch.iter().map(decode).collect()
+        packets.iter().map(decode).collect()
     }
 }
 
