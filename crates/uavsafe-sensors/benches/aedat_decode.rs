@@ -9,11 +9,9 @@
 //! Run: `cargo bench -p uavsafe-sensors --bench aedat_decode`.
 //!
 //! Both decoders run under the `uavsafe` binary's glibc allocator policy (`uavsafe-cli`'s
-//! `malloc.rs`), as `uavsafe bench all` and every command do. Under glibc's defaults each
-//! read-ahead batch's decoded frames (about 1 MiB) are freed together, the heap top is trimmed
-//! and the next batch faults its pages in again: our reader then takes several times as long.
-//! Set any of the policy's environment variables (`GLIBC_TUNABLES=` for glibc's defaults) to
-//! measure that instead.
+//! `malloc.rs`), as `uavsafe bench all` and every command do; docs/DESIGN.md ("AEDAT read-ahead")
+//! says what glibc's defaults cost our reader. Set any of the policy's environment variables
+//! (`GLIBC_TUNABLES=` for glibc's defaults) to measure that instead.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};

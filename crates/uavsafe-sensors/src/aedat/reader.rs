@@ -54,7 +54,6 @@ pub struct AedatReader<R> {
 
 /// Packets read from the input but not yet decompressed and decoded: their bytes, read with as
 /// few reads as the read-ahead allows straight into one buffer, and where each payload lies in it.
-#[derive(Default)]
 struct RawBatch {
     data: Vec<u8>,
     packets: Vec<RawPacket>,
