@@ -26,6 +26,8 @@ fn every_comparison_has_our_figure_and_each_peer_a_figure_or_a_reason() {
         real.to_str().unwrap(),
         "--python",
         "/nonexistent/python",
+        "--rounds",
+        "2",
         "--json",
         "--json-out",
         json_out.to_str().unwrap(),
@@ -91,6 +93,24 @@ fn every_comparison_has_our_figure_and_each_peer_a_figure_or_a_reason() {
             .starts_with("aedat crate")
     );
     assert!(peers[0]["value"].as_f64().is_some());
+    // Both sides were measured in each of the two rounds; a figure is the median of its rounds,
+    // and the ratio lies within the per-round ratios.
+    let figures = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let (ours, crate_rounds) = (figures(&aedat["ours_rounds"]), figures(&peers[0]["rounds"]));
+    assert_eq!((ours.len(), crate_rounds.len()), (2, 2));
+    assert_eq!(aedat["ours"].as_f64(), Some((ours[0] + ours[1]) / 2.0));
+    let (lo, hi) = (
+        peers[0]["ours_speedup_range"][0].as_f64().unwrap(),
+        peers[0]["ours_speedup_range"][1].as_f64().unwrap(),
+    );
+    let speedup = peers[0]["ours_speedup"].as_f64().unwrap();
+    assert!(lo <= speedup && speedup <= hi, "{}", peers[0]);
     for p in &peers[1..] {
         assert!(
             p["skipped"]

@@ -3,7 +3,8 @@
 //! crate, dv-processing and PyPI `aedat`; eq. 8 event frames against tonic; the range–Doppler step
 //! against NumPy and OpenRadar; a training step against PyTorch; inference against onnxruntime and
 //! PyTorch; live detection through burn flex and tract against onnxruntime. A peer that is not
-//! installed is listed as skipped, with the reason.
+//! installed is listed as skipped, with the reason. Rows with a peer that can be run again are
+//! measured in alternating rounds (`bench_compare`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -23,11 +24,21 @@ use uavsafe_nn::{ModelConfig, TrainConfig};
 use uavsafe_radar::{RadarParams, RangeDopplerProcessor, Scatterer, Window, synthesize};
 use uavsafe_sensors::aedat::{AedatReader, Packet};
 
+use crate::cmd::bench_compare::{Row, compare};
+
 /// The Python peers (bench/peers.py), carried in the binary so that an installed `uavsafe` runs
 /// them from anywhere.
 const PEERS_PY: &str = include_str!("../../../../bench/peers.py");
 /// The PyTorch training peer (bench/torch_train.py).
 const TORCH_TRAIN_PY: &str = include_str!("../../../../bench/torch_train.py");
+
+/// Acquisitions the simulation row writes per rayon thread: enough that each thread has more than
+/// one, as in a whole dataset.
+const SIM_ACQUISITIONS_PER_THREAD: usize = 2;
+
+/// Frames of live detection per `--seconds`: 1 000 at the default, so that the p99 is the tenth
+/// slowest frame of the run rather than its one outlier.
+const LIVE_FRAMES_PER_SECOND: f64 = 500.0;
 
 /// Arguments of `uavsafe bench all`.
 #[derive(clap::Args)]
@@ -45,6 +56,10 @@ pub struct Args {
     /// Seconds of timed work per measurement (rates are taken over at least this long).
     #[arg(long, default_value_t = 2.0)]
     pub seconds: f64,
+    /// Rounds of each comparison with in-process or scripted peers, ours and the peers alternating
+    /// (a figure is the median of its rounds, a ratio the median of the per-round ratios).
+    #[arg(long, default_value_t = 3)]
+    pub rounds: usize,
     /// Also compare training at the full 6×260×346 (minutes on 2 cores, PyTorch too).
     #[arg(long)]
     pub full_size: bool,
@@ -69,87 +84,6 @@ struct Report {
     engine_threads: usize,
     /// One per comparison.
     rows: Vec<Row>,
-}
-
-/// One comparison: our figure and each peer's, in the same unit.
-#[derive(Serialize)]
-struct Row {
-    /// What is measured, on what input.
-    comparison: String,
-    /// The unit of `ours` and of every peer's value.
-    unit: String,
-    /// `true` for rates (more is faster), `false` for times.
-    higher_is_faster: bool,
-    /// Which of our implementations.
-    ours_name: String,
-    /// Our figure.
-    ours: f64,
-    /// The peers.
-    peers: Vec<Peer>,
-}
-
-/// A peer's figure, or why it was not measured.
-#[derive(Serialize)]
-struct Peer {
-    /// The peer and its version where known.
-    name: String,
-    /// Its figure, in the row's unit.
-    value: Option<f64>,
-    /// How many times faster ours is (> 1: ours is faster).
-    ours_speedup: Option<f64>,
-    /// Why it was not measured.
-    skipped: Option<String>,
-}
-
-impl Row {
-    fn new(
-        comparison: String,
-        unit: &str,
-        higher_is_faster: bool,
-        ours_name: &str,
-        ours: f64,
-    ) -> Row {
-        Row {
-            comparison,
-            unit: unit.to_string(),
-            higher_is_faster,
-            ours_name: ours_name.to_string(),
-            ours,
-            peers: Vec::new(),
-        }
-    }
-
-    fn peer(&mut self, name: &str, value: Result<f64, String>) {
-        let (value, skipped) = match value {
-            Ok(v) if v.is_finite() && v > 0.0 => (Some(v), None),
-            Ok(v) => (None, Some(format!("measured {v}, not a positive figure"))),
-            // A traceback's last line says what went wrong.
-            Err(e) => (
-                None,
-                Some(
-                    e.lines()
-                        .rev()
-                        .find(|l| !l.trim().is_empty())
-                        .unwrap_or("unknown")
-                        .trim()
-                        .to_string(),
-                ),
-            ),
-        };
-        let ours_speedup = value.map(|v| {
-            if self.higher_is_faster {
-                self.ours / v
-            } else {
-                v / self.ours
-            }
-        });
-        self.peers.push(Peer {
-            name: name.to_string(),
-            value,
-            ours_speedup,
-            skipped,
-        });
-    }
 }
 
 /// Units per second of `step` (which returns the units it processed), after one untimed call,
@@ -332,6 +266,7 @@ fn cpu_model() -> String {
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(args.seconds > 0.0, "--seconds must be positive");
+    anyhow::ensure!(args.rounds > 0, "--rounds must be at least 1");
     let python = default_python(&args.python);
     let torch_python = args.torch_python.clone().or_else(|| python.clone());
     let (py, tpy) = (python.as_deref(), torch_python.as_deref());
@@ -374,59 +309,91 @@ fn measure(
         AedatReader::open(a)?;
     }
 
-    // Simulation: one table acquisition, written as a recording.
-    say(args, "simulating 2 s of f-aisles-1");
-    let spec = uavsafe_sim::table::acquisitions(1)
+    // Simulation: a slice of the table written as a dataset, the acquisitions in parallel as
+    // `uavsafe simulate` runs them.
+    let threads = rayon_threads();
+    let names: Vec<String> = uavsafe_sim::table::acquisitions(1)
         .into_iter()
-        .find(|s| s.name == "f-aisles-1")
-        .context("f-aisles-1 is in the table")?;
-    let opts = uavsafe_sim::dataset::SimOptions {
-        duration_s: 2.0,
-        seed: 1,
-        ..uavsafe_sim::dataset::SimOptions::default()
-    };
-    let rec_dir = scratch.join("f-aisles-1");
-    let t0 = Instant::now();
-    uavsafe_sim::dataset::simulate_recording(&spec, &opts, &rec_dir, &|_| {})?;
-    let sim_rtf = opts.duration_s / t0.elapsed().as_secs_f64();
-    let mut r = Row::new(
-        "simulation, one acquisition written (f-aisles-1, 2 s, 346×260)".into(),
-        "simulated s per s",
-        true,
-        "uavsafe-sim",
-        sim_rtf,
+        .map(|s| s.name)
+        .skip_while(|n| n != "f-aisles-1")
+        .take(SIM_ACQUISITIONS_PER_THREAD * threads)
+        .collect();
+    anyhow::ensure!(!names.is_empty(), "f-aisles-1 is in the table");
+    say(
+        args,
+        &format!(
+            "simulating {} acquisitions × 2 s from f-aisles-1",
+            names.len()
+        ),
     );
-    r.peer("real time", Ok(1.0));
-    rows.push(r);
-    let rec = Recording::open(&rec_dir)?;
+    let mut round = 0;
+    let sim = compare(
+        Row::new(
+            format!(
+                "simulation, {} acquisitions × 2 s written on {threads} threads (from f-aisles-1, 346×260)",
+                names.len()
+            ),
+            "simulated s per s",
+            true,
+            "uavsafe-sim",
+            Vec::new(),
+        ),
+        args.rounds,
+        || {
+            let opts = uavsafe_sim::dataset::SimOptions {
+                out: scratch.join(format!("sim-{round}")),
+                duration_s: 2.0,
+                seed: 1,
+                only: Some(names.clone()),
+                calibration: false,
+                ..uavsafe_sim::dataset::SimOptions::default()
+            };
+            let t0 = Instant::now();
+            uavsafe_sim::dataset::simulate_dataset(&opts, &|_| {})?;
+            let rtf = names.len() as f64 * opts.duration_s / t0.elapsed().as_secs_f64();
+            // The first round's f-aisles-1 is the recording the later rows read.
+            if round > 0 {
+                std::fs::remove_dir_all(&opts.out).ok();
+            }
+            round += 1;
+            Ok(rtf)
+        },
+        vec![("real time".into(), Box::new(|| Ok(1.0)))],
+    )?;
+    rows.push(sim);
+    let rec = Recording::open(&scratch.join("sim-0").join("f-aisles-1"))?;
 
     // AEDAT4 decoding of a whole file.
     let aedat = args.aedat.clone().unwrap_or_else(|| rec.aedat_path());
     say(args, &format!("decoding {}", aedat.display()));
-    let ours = rate(secs, || ours_file(&aedat))?;
     let name = aedat
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    let mut r = Row::new(
-        format!("AEDAT4 decoding, whole file ({name})"),
-        "events/s",
-        true,
-        "uavsafe-sensors",
-        ours,
-    );
-    r.peer(
-        "aedat crate 1.3.3",
-        rate(secs, || aedat_crate_file(&aedat)).map_err(|e| format!("{e:#}")),
-    );
-    r.peer(
-        &py_version(py, "dv-processing"),
-        peer_rate(py, "dv_processing", "aedat-dv", &aedat, secs),
-    );
-    r.peer(
-        &py_version(py, "aedat"),
-        peer_rate(py, "aedat", "aedat-pypi", &aedat, secs),
-    );
-    rows.push(r);
+    rows.push(compare(
+        Row::new(
+            format!("AEDAT4 decoding, whole file ({name})"),
+            "events/s",
+            true,
+            "uavsafe-sensors",
+            Vec::new(),
+        ),
+        args.rounds,
+        || rate(secs, || ours_file(&aedat)),
+        vec![
+            (
+                "aedat crate 1.3.3".into(),
+                Box::new(|| rate(secs, || aedat_crate_file(&aedat)).map_err(|e| format!("{e:#}"))),
+            ),
+            (
+                py_version(py, "dv-processing"),
+                Box::new(|| peer_rate(py, "dv_processing", "aedat-dv", &aedat, secs)),
+            ),
+            (
+                py_version(py, "aedat"),
+                Box::new(|| peer_rate(py, "aedat", "aedat-pypi", &aedat, secs)),
+            ),
+        ],
+    )?);
 
     // Eq. 8 event frames over every event of the simulated recording.
     say(args, "eq. 8 event frames");
@@ -440,28 +407,32 @@ fn measure(
     let window = (t_last - t_first).max(0) + 1;
     let mut acc = DvsAccumulator::new(346, 260, 1);
     let (mut pos, mut neg) = (vec![0f32; 346 * 260], vec![0f32; 346 * 260]);
-    let ours = rate(secs, || {
-        acc.accumulate(&events, t_first, window);
-        acc.finish(window, &mut pos, &mut neg);
-        Ok(events.len())
-    })?;
     let ev_path = scratch.join("events.bin");
     write_events(&ev_path, &events)?;
-    let mut r = Row::new(
-        format!(
-            "event frames, {} events into one 346×260 frame pair",
-            events.len()
+    rows.push(compare(
+        Row::new(
+            format!(
+                "event frames, {} events into one 346×260 frame pair",
+                events.len()
+            ),
+            "events/s",
+            true,
+            "uavsafe-data eq. 8",
+            Vec::new(),
         ),
-        "events/s",
-        true,
-        "uavsafe-data eq. 8",
-        ours,
-    );
-    r.peer(
-        &format!("{} ToFrame", py_version(py, "tonic")),
-        peer_rate(py, "tonic", "tonic", &ev_path, secs),
-    );
-    rows.push(r);
+        args.rounds,
+        || {
+            rate(secs, || {
+                acc.accumulate(&events, t_first, window);
+                acc.finish(window, &mut pos, &mut neg);
+                Ok(events.len())
+            })
+        },
+        vec![(
+            format!("{} ToFrame", py_version(py, "tonic")),
+            Box::new(|| peer_rate(py, "tonic", "tonic", &ev_path, secs)),
+        )],
+    )?);
 
     // The range–Doppler step of the radar chain.
     say(args, "range–Doppler maps");
@@ -469,31 +440,37 @@ fn measure(
     let cube = synthesize(&params, &scene(100), &mut ChaCha8Rng::seed_from_u64(3));
     let mut proc =
         RangeDopplerProcessor::new(cube.chirps, cube.samples, Window::Hann, Window::Hann);
-    let ours = rate(secs, || {
-        std::hint::black_box(proc.process(&cube)?.power());
-        Ok(1)
-    })?;
     let cube_path = scratch.join("cube.npy");
     std::fs::write(&cube_path, uavsafe_radar::npy::cube_npy_bytes(&cube))?;
-    let mut r = Row::new(
-        format!(
-            "range–Doppler map, Hann windows ({}×{}×{} cube)",
-            cube.chirps, cube.antennas, cube.samples
+    rows.push(compare(
+        Row::new(
+            format!(
+                "range–Doppler map, Hann windows ({}×{}×{} cube)",
+                cube.chirps, cube.antennas, cube.samples
+            ),
+            "frames/s",
+            true,
+            "uavsafe-radar",
+            Vec::new(),
         ),
-        "frames/s",
-        true,
-        "uavsafe-radar",
-        ours,
-    );
-    r.peer(
-        &py_version(py, "numpy"),
-        peer_rate(py, "numpy", "numpy-rd", &cube_path, secs),
-    );
-    r.peer(
-        &py_version(py, "openradar"),
-        peer_rate(py, "mmwave", "openradar-rd", &cube_path, secs),
-    );
-    rows.push(r);
+        args.rounds,
+        || {
+            rate(secs, || {
+                std::hint::black_box(proc.process(&cube)?.power());
+                Ok(1)
+            })
+        },
+        vec![
+            (
+                py_version(py, "numpy"),
+                Box::new(|| peer_rate(py, "numpy", "numpy-rd", &cube_path, secs)),
+            ),
+            (
+                py_version(py, "openradar"),
+                Box::new(|| peer_rate(py, "mmwave", "openradar-rd", &cube_path, secs)),
+            ),
+        ],
+    )?);
 
     // Training steps.
     let sizes: &[(usize, usize)] = if args.full_size {
@@ -508,39 +485,54 @@ fn measure(
             width: w,
             ..ModelConfig::paper()
         });
-        let steps = if h * w > 10_000 { 3 } else { 10 };
-        let b = uavsafe_nn::bench_train(&config, 16, steps)?;
-        let mut r = Row::new(
-            format!("training step, batch 16, 6×{h}×{w}, Adam"),
-            "samples/s",
-            true,
-            &format!("burn {}", b.backend),
-            b.samples_per_s,
-        );
-        let torch = run_python(
-            tpy,
-            "torch",
-            TORCH_TRAIN_PY,
-            &[
-                "--batch".into(),
-                "16".into(),
-                "--height".into(),
-                h.to_string(),
-                "--width".into(),
-                w.to_string(),
-                "--steps".into(),
-                steps.to_string(),
-                "--threads".into(),
-                b.threads.to_string(),
-            ],
-        )
-        .and_then(|v| {
-            v["samples_per_s"]
-                .as_f64()
-                .ok_or(format!("no samples_per_s in {v}"))
-        });
-        r.peer(&py_version(tpy, "torch"), torch);
-        rows.push(r);
+        // About a second of steps a round on 2 cores at either size.
+        let steps = if h * w > 10_000 { 3 } else { 30 };
+        // What the first round ran on: the backend's name and the threads PyTorch gets.
+        let ran_on = std::cell::RefCell::new((String::new(), threads));
+        let mut row = compare(
+            Row::new(
+                format!("training step, batch 16, 6×{h}×{w}, Adam"),
+                "samples/s",
+                true,
+                "burn",
+                Vec::new(),
+            ),
+            args.rounds,
+            || {
+                let b = uavsafe_nn::bench_train(&config, 16, steps)?;
+                *ran_on.borrow_mut() = (b.backend.clone(), b.threads);
+                Ok(b.samples_per_s)
+            },
+            vec![(
+                py_version(tpy, "torch"),
+                Box::new(|| {
+                    run_python(
+                        tpy,
+                        "torch",
+                        TORCH_TRAIN_PY,
+                        &[
+                            "--batch".into(),
+                            "16".into(),
+                            "--height".into(),
+                            h.to_string(),
+                            "--width".into(),
+                            w.to_string(),
+                            "--steps".into(),
+                            steps.to_string(),
+                            "--threads".into(),
+                            ran_on.borrow().1.to_string(),
+                        ],
+                    )
+                    .and_then(|v| {
+                        v["samples_per_s"]
+                            .as_f64()
+                            .ok_or(format!("no samples_per_s in {v}"))
+                    })
+                }),
+            )],
+        )?;
+        row.ours_name = format!("burn {}", ran_on.borrow().0);
+        rows.push(row);
     }
 
     // Inference at batch 1 on the paper's input size, one seeded model for every engine.
@@ -577,10 +569,10 @@ fn measure(
             "ms/frame",
             false,
             ours_name,
-            ours,
+            vec![ours],
         );
-        r.peer("onnxruntime", timing("onnxruntime"));
-        r.peer("PyTorch eager", torch_infer.clone());
+        r.peer("onnxruntime", timing("onnxruntime").map(|v| vec![v]));
+        r.peer("PyTorch eager", torch_infer.clone().map(|v| vec![v]));
         rows.push(r);
     }
 
@@ -589,15 +581,15 @@ fn measure(
     say(args, "live detection");
     // The same ONNX file the inference rows timed.
     let onnx = bench.onnx.clone();
+    // Enough loops over the recording's frames for `LIVE_FRAMES_PER_SECOND × secs` frames.
+    let frames = rec.labels().len().max(1);
+    let loops = ((secs * LIVE_FRAMES_PER_SECOND / frames as f64).ceil() as u32).max(1);
     let live = |mut engine: Box<dyn Engine>| -> anyhow::Result<(f64, f64)> {
         let spec = TensorSpec::for_input(&rec.meta().intrinsics, engine.input_dims())?;
         let opts = DetectOptions {
             spec,
             ..DetectOptions::default()
         };
-        // Enough loops over the recording's frames for `secs` at 50 frames/s.
-        let frames = rec.labels().len().max(1) as f64;
-        let loops = ((secs * 50.0 / frames).ceil() as u32).max(1);
         let s = detect(
             &rec,
             engine.name(),
@@ -626,15 +618,16 @@ fn measure(
         .map_err(|e| format!("{e:#}"));
     let fps: fn(&(f64, f64)) -> f64 = |f| f.0;
     let p99: fn(&(f64, f64)) -> f64 = |f| f.1;
+    let n = frames * loops as usize;
     for (comparison, unit, higher_is_faster, pick) in [
         (
-            "live detect, simulated recording, 6×260×346",
+            format!("live detect, simulated recording, 6×260×346, {n} frames"),
             "frames/s",
             true,
             fps,
         ),
         (
-            "live detect latency p99 (preprocessing + inference)",
+            format!("live detect latency p99 (preprocessing + inference), {n} frames"),
             "ms",
             false,
             p99,
@@ -642,13 +635,16 @@ fn measure(
     ] {
         for (name, figures) in &ours {
             let mut r = Row::new(
-                comparison.into(),
+                comparison.clone(),
                 unit,
                 higher_is_faster,
                 name,
-                pick(figures),
+                vec![pick(figures)],
             );
-            r.peer("onnxruntime", ort.as_ref().map(pick).map_err(Clone::clone));
+            r.peer(
+                "onnxruntime",
+                ort.as_ref().map(|f| vec![pick(f)]).map_err(Clone::clone),
+            );
             rows.push(r);
         }
     }
@@ -681,7 +677,17 @@ fn print_table(r: &Report) {
         for p in &row.peers {
             match (p.value, p.ours_speedup, &p.skipped) {
                 (Some(v), Some(s), _) => {
-                    println!("  {:<28} {:>14}   ours {s:.2}× as fast", p.name, fmt(v))
+                    let spread = match p.ours_speedup_range {
+                        Some([lo, hi]) if p.rounds.len() > 1 => {
+                            format!(" ({lo:.2}–{hi:.2} in {} rounds)", p.rounds.len())
+                        }
+                        _ => String::new(),
+                    };
+                    println!(
+                        "  {:<28} {:>14}   ours {s:.2}× as fast{spread}",
+                        p.name,
+                        fmt(v)
+                    )
                 }
                 (_, _, Some(why)) => println!("  {:<28} {:>14}   ({why})", p.name, "skipped"),
                 _ => {}

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_all;
+pub mod bench_compare;
 pub mod bench_infer;
 pub mod calibrate;
 pub mod convert;
