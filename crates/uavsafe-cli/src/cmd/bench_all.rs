@@ -36,6 +36,10 @@ const TORCH_TRAIN_PY: &str = include_str!("../../../../bench/torch_train.py");
 /// one, as in a whole dataset.
 const SIM_ACQUISITIONS_PER_THREAD: usize = 2;
 
+/// Seconds of each simulated acquisition, as in README's whole-dataset figure (30 × 5 s),
+/// so that each acquisition's set-up weighs as it does there.
+const SIM_SECONDS: f64 = 5.0;
+
 /// Frames of live detection per `--seconds`: 1 000 at the default, so that the p99 is the tenth
 /// slowest frame of the run rather than its one outlier.
 const LIVE_FRAMES_PER_SECOND: f64 = 500.0;
@@ -322,7 +326,7 @@ fn measure(
     say(
         args,
         &format!(
-            "simulating {} acquisitions × 2 s from f-aisles-1",
+            "simulating {} acquisitions × {SIM_SECONDS} s from f-aisles-1",
             names.len()
         ),
     );
@@ -330,7 +334,7 @@ fn measure(
     let sim = compare(
         Row::new(
             format!(
-                "simulation, {} acquisitions × 2 s written on {threads} threads (from f-aisles-1, 346×260)",
+                "simulation, {} acquisitions × {SIM_SECONDS} s written on {threads} threads (from f-aisles-1, 346×260)",
                 names.len()
             ),
             "simulated s per s",
@@ -342,7 +346,7 @@ fn measure(
         || {
             let opts = uavsafe_sim::dataset::SimOptions {
                 out: scratch.join(format!("sim-{round}")),
-                duration_s: 2.0,
+                duration_s: SIM_SECONDS,
                 seed: 1,
                 only: Some(names.clone()),
                 calibration: false,
