@@ -38,6 +38,7 @@ fn every_comparison_has_our_figure_and_each_peer_a_figure_or_a_reason() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    assert_eq!(v["complete"], true);
     // The file holds what stdout printed.
     let file: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&json_out).unwrap()).unwrap();
@@ -124,6 +125,54 @@ fn every_comparison_has_our_figure_and_each_peer_a_figure_or_a_reason() {
     let sim = find("simulation");
     assert_eq!(sim["peers"][0]["value"].as_f64(), Some(1.0));
     assert_eq!(sim["peers"][0]["ours_speedup"], sim["ours"]);
+}
+
+#[test]
+fn a_run_stopped_part_way_leaves_the_rows_it_measured() {
+    let dir = tempfile::tempdir().unwrap();
+    let json_out = dir.path().join("bench.json");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_uavsafe"))
+        .args(["bench", "all", "--seconds", "0.05", "--rounds", "1"])
+        .args(["--python", "/nonexistent/python", "--json-out"])
+        .arg(&json_out)
+        .env_remove("UAVSAFE_PYTHON")
+        .env_remove("ORT_DYLIB_PATH")
+        // The killed run's scratch folder goes with the test's.
+        .env("TMPDIR", dir.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("runs");
+    // The file appears after the first row; stop the run there.
+    let t0 = std::time::Instant::now();
+    while !json_out.exists() {
+        assert!(child.try_wait().unwrap().is_none(), "ended before a row");
+        assert!(t0.elapsed().as_secs() < 300, "no row in 5 min");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json_out).unwrap())
+        .expect("a whole JSON object (written atomically)");
+    assert_eq!(v["complete"], false, "{v}");
+    let rows = v["rows"].as_array().unwrap();
+    assert!(!rows.is_empty() && rows.len() < 8, "{v}");
+    assert!(
+        rows[0]["comparison"]
+            .as_str()
+            .unwrap()
+            .starts_with("simulation")
+    );
+    // The killed run's scratch folder stays until the next run, which removes it.
+    let scratch = dir.path().join(format!("uavsafe-bench-all-{}", child.id()));
+    assert!(scratch.is_dir());
+    let out = Command::new(env!("CARGO_BIN_EXE_uavsafe"))
+        .args(["bench", "all", "--aedat", "/nonexistent/x.aedat4"])
+        .env("TMPDIR", dir.path())
+        .output()
+        .expect("runs");
+    assert!(!out.status.success());
+    assert!(!scratch.exists());
 }
 
 #[test]

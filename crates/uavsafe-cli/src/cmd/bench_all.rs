@@ -78,6 +78,9 @@ pub struct Args {
 /// Everything one run measured.
 #[derive(Serialize)]
 struct Report {
+    /// `false` in the file a run writes after each row until its last: a run stopped part-way
+    /// leaves the rows it measured.
+    complete: bool,
     /// The CPU model, from /proc/cpuinfo.
     cpu: String,
     /// Logical cores.
@@ -267,6 +270,34 @@ fn cpu_model() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
+impl Report {
+    fn new() -> Report {
+        Report {
+            complete: false,
+            cpu: cpu_model(),
+            cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            rayon_threads: rayon_threads(),
+            engine_threads: uavsafe_deploy::engine::DEFAULT_THREADS,
+            rows: Vec::new(),
+        }
+    }
+
+    /// Adds `row` and writes the report so far to `out` (atomically), when there is one.
+    fn push(&mut self, row: Row, out: Option<&Path>) -> anyhow::Result<()> {
+        self.rows.push(row);
+        match out {
+            Some(p) => self.write(p),
+            None => Ok(()),
+        }
+    }
+
+    fn write(&self, path: &Path) -> anyhow::Result<()> {
+        let json = serde_json::to_string_pretty(self)?;
+        uavsafe_fs::write_atomic(path, json.as_bytes())?;
+        Ok(())
+    }
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(args.seconds > 0.0, "--seconds must be positive");
@@ -277,21 +308,51 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(p) = py {
         uavsafe_deploy::engine::use_python_for_onnxruntime(p);
     }
-    let scratch = std::env::temp_dir().join(format!("uavsafe-bench-all-{}", std::process::id()));
+    let tmp = std::env::temp_dir();
+    remove_stale_scratch(&tmp);
+    let scratch = tmp.join(format!("{SCRATCH_PREFIX}{}", std::process::id()));
     std::fs::create_dir_all(&scratch).with_context(|| scratch.display().to_string())?;
     let result = measure(&args, py, tpy, &scratch);
     std::fs::remove_dir_all(&scratch).ok();
-    let report = result?;
-    let json = serde_json::to_string_pretty(&report)?;
+    let mut report = result?;
+    report.complete = true;
     if let Some(p) = &args.json_out {
-        uavsafe_fs::write_atomic(p, json.as_bytes())?;
+        report.write(p)?;
     }
     if args.json {
-        println!("{json}");
+        println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print_table(&report);
     }
     Ok(())
+}
+
+/// The scratch folder's name in the temp folder, before the process id.
+const SCRATCH_PREFIX: &str = "uavsafe-bench-all-";
+
+/// Removes the scratch folders of earlier runs whose process is gone (killed before it could
+/// remove its own): each holds a few hundred MB of simulated recordings. Where there is no
+/// `/proc` to ask, or a live process has the id, the folder stays.
+fn remove_stale_scratch(tmp: &Path) {
+    let proc = Path::new("/proc");
+    if !proc.join("self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(tmp) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let pid = name
+            .to_str()
+            .and_then(|n| n.strip_prefix(SCRATCH_PREFIX))
+            .and_then(|p| p.parse::<u32>().ok());
+        if let Some(pid) = pid
+            && !proc.join(pid.to_string()).exists()
+        {
+            std::fs::remove_dir_all(e.path()).ok();
+        }
+    }
 }
 
 fn say(args: &Args, what: &str) {
@@ -307,7 +368,8 @@ fn measure(
     scratch: &Path,
 ) -> anyhow::Result<Report> {
     let secs = args.seconds;
-    let mut rows = Vec::new();
+    let mut report = Report::new();
+    let out = args.json_out.as_deref();
     // A file the user named is checked before minutes of other work.
     if let Some(a) = &args.aedat {
         AedatReader::open(a)?;
@@ -364,7 +426,7 @@ fn measure(
         },
         vec![("real time".into(), Box::new(|| Ok(1.0)))],
     )?;
-    rows.push(sim);
+    report.push(sim, out)?;
     let rec = Recording::open(&scratch.join("sim-0").join("f-aisles-1"))?;
 
     // AEDAT4 decoding of a whole file.
@@ -373,31 +435,36 @@ fn measure(
     let name = aedat
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    rows.push(compare(
-        Row::new(
-            format!("AEDAT4 decoding, whole file ({name})"),
-            "events/s",
-            true,
-            "uavsafe-sensors",
-            Vec::new(),
-        ),
-        args.rounds,
-        || rate(secs, || ours_file(&aedat)),
-        vec![
-            (
-                "aedat crate 1.3.3".into(),
-                Box::new(|| rate(secs, || aedat_crate_file(&aedat)).map_err(|e| format!("{e:#}"))),
+    report.push(
+        compare(
+            Row::new(
+                format!("AEDAT4 decoding, whole file ({name})"),
+                "events/s",
+                true,
+                "uavsafe-sensors",
+                Vec::new(),
             ),
-            (
-                py_version(py, "dv-processing"),
-                Box::new(|| peer_rate(py, "dv_processing", "aedat-dv", &aedat, secs)),
-            ),
-            (
-                py_version(py, "aedat"),
-                Box::new(|| peer_rate(py, "aedat", "aedat-pypi", &aedat, secs)),
-            ),
-        ],
-    )?);
+            args.rounds,
+            || rate(secs, || ours_file(&aedat)),
+            vec![
+                (
+                    "aedat crate 1.3.3".into(),
+                    Box::new(|| {
+                        rate(secs, || aedat_crate_file(&aedat)).map_err(|e| format!("{e:#}"))
+                    }),
+                ),
+                (
+                    py_version(py, "dv-processing"),
+                    Box::new(|| peer_rate(py, "dv_processing", "aedat-dv", &aedat, secs)),
+                ),
+                (
+                    py_version(py, "aedat"),
+                    Box::new(|| peer_rate(py, "aedat", "aedat-pypi", &aedat, secs)),
+                ),
+            ],
+        )?,
+        out,
+    )?;
 
     // Eq. 8 event frames over every event of the simulated recording.
     say(args, "eq. 8 event frames");
@@ -413,30 +480,33 @@ fn measure(
     let (mut pos, mut neg) = (vec![0f32; 346 * 260], vec![0f32; 346 * 260]);
     let ev_path = scratch.join("events.bin");
     write_events(&ev_path, &events)?;
-    rows.push(compare(
-        Row::new(
-            format!(
-                "event frames, {} events into one 346×260 frame pair",
-                events.len()
+    report.push(
+        compare(
+            Row::new(
+                format!(
+                    "event frames, {} events into one 346×260 frame pair",
+                    events.len()
+                ),
+                "events/s",
+                true,
+                "uavsafe-data eq. 8",
+                Vec::new(),
             ),
-            "events/s",
-            true,
-            "uavsafe-data eq. 8",
-            Vec::new(),
-        ),
-        args.rounds,
-        || {
-            rate(secs, || {
-                acc.accumulate(&events, t_first, window);
-                acc.finish(window, &mut pos, &mut neg);
-                Ok(events.len())
-            })
-        },
-        vec![(
-            format!("{} ToFrame", py_version(py, "tonic")),
-            Box::new(|| peer_rate(py, "tonic", "tonic", &ev_path, secs)),
-        )],
-    )?);
+            args.rounds,
+            || {
+                rate(secs, || {
+                    acc.accumulate(&events, t_first, window);
+                    acc.finish(window, &mut pos, &mut neg);
+                    Ok(events.len())
+                })
+            },
+            vec![(
+                format!("{} ToFrame", py_version(py, "tonic")),
+                Box::new(|| peer_rate(py, "tonic", "tonic", &ev_path, secs)),
+            )],
+        )?,
+        out,
+    )?;
 
     // The range–Doppler step of the radar chain.
     say(args, "range–Doppler maps");
@@ -446,35 +516,38 @@ fn measure(
         RangeDopplerProcessor::new(cube.chirps, cube.samples, Window::Hann, Window::Hann);
     let cube_path = scratch.join("cube.npy");
     std::fs::write(&cube_path, uavsafe_radar::npy::cube_npy_bytes(&cube))?;
-    rows.push(compare(
-        Row::new(
-            format!(
-                "range–Doppler map, Hann windows ({}×{}×{} cube)",
-                cube.chirps, cube.antennas, cube.samples
+    report.push(
+        compare(
+            Row::new(
+                format!(
+                    "range–Doppler map, Hann windows ({}×{}×{} cube)",
+                    cube.chirps, cube.antennas, cube.samples
+                ),
+                "frames/s",
+                true,
+                "uavsafe-radar",
+                Vec::new(),
             ),
-            "frames/s",
-            true,
-            "uavsafe-radar",
-            Vec::new(),
-        ),
-        args.rounds,
-        || {
-            rate(secs, || {
-                std::hint::black_box(proc.process(&cube)?.power());
-                Ok(1)
-            })
-        },
-        vec![
-            (
-                py_version(py, "numpy"),
-                Box::new(|| peer_rate(py, "numpy", "numpy-rd", &cube_path, secs)),
-            ),
-            (
-                py_version(py, "openradar"),
-                Box::new(|| peer_rate(py, "mmwave", "openradar-rd", &cube_path, secs)),
-            ),
-        ],
-    )?);
+            args.rounds,
+            || {
+                rate(secs, || {
+                    std::hint::black_box(proc.process(&cube)?.power());
+                    Ok(1)
+                })
+            },
+            vec![
+                (
+                    py_version(py, "numpy"),
+                    Box::new(|| peer_rate(py, "numpy", "numpy-rd", &cube_path, secs)),
+                ),
+                (
+                    py_version(py, "openradar"),
+                    Box::new(|| peer_rate(py, "mmwave", "openradar-rd", &cube_path, secs)),
+                ),
+            ],
+        )?,
+        out,
+    )?;
 
     // Training steps.
     let sizes: &[(usize, usize)] = if args.full_size {
@@ -536,7 +609,7 @@ fn measure(
             )],
         )?;
         row.ours_name = format!("burn {}", ran_on.borrow().0);
-        rows.push(row);
+        report.push(row, out)?;
     }
 
     // Inference at batch 1 on the paper's input size, one seeded model for every engine.
@@ -577,7 +650,7 @@ fn measure(
         );
         r.peer("onnxruntime", timing("onnxruntime").map(|v| vec![v]));
         r.peer("PyTorch eager", torch_infer.clone().map(|v| vec![v]));
-        rows.push(r);
+        report.push(r, out)?;
     }
 
     // Live detection over the simulated recording: the pure-Rust engines (burn flex on the
@@ -649,17 +722,11 @@ fn measure(
                 "onnxruntime",
                 ort.as_ref().map(|f| vec![pick(f)]).map_err(Clone::clone),
             );
-            rows.push(r);
+            report.push(r, out)?;
         }
     }
 
-    Ok(Report {
-        cpu: cpu_model(),
-        cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
-        rayon_threads: rayon_threads(),
-        engine_threads: uavsafe_deploy::engine::DEFAULT_THREADS,
-        rows,
-    })
+    Ok(report)
 }
 
 fn rayon_threads() -> usize {
