@@ -24,7 +24,7 @@ use uavsafe_nn::{ModelConfig, TrainConfig};
 use uavsafe_radar::{RadarParams, RangeDopplerProcessor, Scatterer, Window, synthesize};
 use uavsafe_sensors::aedat::{AedatReader, Packet};
 
-use crate::cmd::bench_compare::{Row, compare};
+use crate::cmd::bench_compare::{Measure, Row, compare};
 
 /// The Python peers (bench/peers.py), carried in the binary so that an installed `uavsafe` runs
 /// them from anywhere.
@@ -172,6 +172,22 @@ fn peer_rate(
         ],
     )?;
     v["rate"].as_f64().ok_or_else(|| format!("no rate in {v}"))
+}
+
+/// A bench/peers.py peer for [`compare`]: named by its distribution `dist` and version, measured
+/// by `kind` on `input` with the module `module` imported.
+fn py_peer<'a>(
+    py: Option<&'a Path>,
+    dist: &str,
+    module: &'a str,
+    kind: &'a str,
+    input: &'a Path,
+    seconds: f64,
+) -> (String, Measure<'a>) {
+    (
+        py_version(py, dist),
+        Box::new(move || peer_rate(py, module, kind, input, seconds)),
+    )
 }
 
 /// The version of a Python package, for the table.
@@ -453,14 +469,15 @@ fn measure(
                         rate(secs, || aedat_crate_file(&aedat)).map_err(|e| format!("{e:#}"))
                     }),
                 ),
-                (
-                    py_version(py, "dv-processing"),
-                    Box::new(|| peer_rate(py, "dv_processing", "aedat-dv", &aedat, secs)),
+                py_peer(
+                    py,
+                    "dv-processing",
+                    "dv_processing",
+                    "aedat-dv",
+                    &aedat,
+                    secs,
                 ),
-                (
-                    py_version(py, "aedat"),
-                    Box::new(|| peer_rate(py, "aedat", "aedat-pypi", &aedat, secs)),
-                ),
+                py_peer(py, "aedat", "aedat", "aedat-pypi", &aedat, secs),
             ],
         )?,
         out,
@@ -536,14 +553,8 @@ fn measure(
                 })
             },
             vec![
-                (
-                    py_version(py, "numpy"),
-                    Box::new(|| peer_rate(py, "numpy", "numpy-rd", &cube_path, secs)),
-                ),
-                (
-                    py_version(py, "openradar"),
-                    Box::new(|| peer_rate(py, "mmwave", "openradar-rd", &cube_path, secs)),
-                ),
+                py_peer(py, "numpy", "numpy", "numpy-rd", &cube_path, secs),
+                py_peer(py, "openradar", "mmwave", "openradar-rd", &cube_path, secs),
             ],
         )?,
         out,
