@@ -44,12 +44,7 @@ pub struct BenchResult {
 
 /// The thread count rayon (and so the flex backend) uses.
 fn threads() -> usize {
-    std::env::var("RAYON_NUM_THREADS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .filter(|&n| n > 0)
-        .or_else(|| std::thread::available_parallelism().ok().map(|n| n.get()))
-        .unwrap_or(1)
+    rayon::current_num_threads()
 }
 
 /// Peak resident set size of this process in MiB, from `/proc/self/status`.

@@ -292,7 +292,7 @@ impl Report {
             complete: false,
             cpu: cpu_model(),
             cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
-            rayon_threads: rayon_threads(),
+            rayon_threads: rayon::current_num_threads(),
             engine_threads: uavsafe_deploy::engine::DEFAULT_THREADS,
             rows: Vec::new(),
         }
@@ -393,7 +393,7 @@ fn measure(
 
     // Simulation: a slice of the table written as a dataset, the acquisitions in parallel as
     // `uavsafe simulate` runs them.
-    let threads = rayon_threads();
+    let threads = rayon::current_num_threads();
     let names: Vec<String> = uavsafe_sim::table::acquisitions(1)
         .into_iter()
         .map(|s| s.name)
@@ -575,22 +575,16 @@ fn measure(
         });
         // About a second of steps a round on 2 cores at either size.
         let steps = if h * w > 10_000 { 3 } else { 30 };
-        // What the first round ran on: the backend's name and the threads PyTorch gets.
-        let ran_on = std::cell::RefCell::new((String::new(), threads));
-        let mut row = compare(
+        let row = compare(
             Row::new(
                 format!("training step, batch 16, 6×{h}×{w}, Adam"),
                 "samples/s",
                 true,
-                "burn",
+                &format!("burn {}", config.backend.kind.name()),
                 Vec::new(),
             ),
             args.rounds,
-            || {
-                let b = uavsafe_nn::bench_train(&config, 16, steps)?;
-                *ran_on.borrow_mut() = (b.backend.clone(), b.threads);
-                Ok(b.samples_per_s)
-            },
+            || Ok(uavsafe_nn::bench_train(&config, 16, steps)?.samples_per_s),
             vec![(
                 py_version(tpy, "torch"),
                 Box::new(|| {
@@ -608,7 +602,7 @@ fn measure(
                             "--steps".into(),
                             steps.to_string(),
                             "--threads".into(),
-                            ran_on.borrow().1.to_string(),
+                            threads.to_string(),
                         ],
                     )
                     .and_then(|v| {
@@ -619,7 +613,6 @@ fn measure(
                 }),
             )],
         )?;
-        row.ours_name = format!("burn {}", ran_on.borrow().0);
         report.push(row, out)?;
     }
 
@@ -672,7 +665,8 @@ fn measure(
     // Enough loops over the recording's frames for `LIVE_FRAMES_PER_SECOND × secs` frames.
     let frames = rec.labels().len().max(1);
     let loops = ((secs * LIVE_FRAMES_PER_SECOND / frames as f64).ceil() as u32).max(1);
-    let live = |mut engine: Box<dyn Engine>| -> anyhow::Result<(f64, f64)> {
+    // Frames per second, p99 latency and frames replayed.
+    let live = |mut engine: Box<dyn Engine>| -> anyhow::Result<(f64, f64, usize)> {
         let spec = TensorSpec::for_input(&rec.meta().intrinsics, engine.input_dims())?;
         let opts = DetectOptions {
             spec,
@@ -691,7 +685,7 @@ fn measure(
             },
             |_, _| Ok(()),
         )?;
-        Ok((s.fps, s.latency_ms_p99))
+        Ok((s.fps, s.latency_ms_p99, s.frames))
     };
     let ours = [
         (
@@ -704,9 +698,9 @@ fn measure(
         .map_err(anyhow::Error::from)
         .and_then(live)
         .map_err(|e| format!("{e:#}"));
-    let fps: fn(&(f64, f64)) -> f64 = |f| f.0;
-    let p99: fn(&(f64, f64)) -> f64 = |f| f.1;
-    let n = frames * loops as usize;
+    let fps: fn(&(f64, f64, usize)) -> f64 = |f| f.0;
+    let p99: fn(&(f64, f64, usize)) -> f64 = |f| f.1;
+    let n = ours[0].1.2;
     for (comparison, unit, higher_is_faster, pick) in [
         (
             format!("live detect, simulated recording, 6×260×346, {n} frames"),
@@ -738,14 +732,6 @@ fn measure(
     }
 
     Ok(report)
-}
-
-fn rayon_threads() -> usize {
-    std::env::var("RAYON_NUM_THREADS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .filter(|&n| n > 0)
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
 fn print_table(r: &Report) {

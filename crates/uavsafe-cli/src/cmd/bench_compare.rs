@@ -63,15 +63,23 @@ impl Row {
         ours_name: &str,
         ours_rounds: Vec<f64>,
     ) -> Row {
-        Row {
+        let mut row = Row {
             comparison,
             unit: unit.to_string(),
             higher_is_faster,
             ours_name: ours_name.to_string(),
-            ours: median(&ours_rounds).unwrap_or(f64::NAN),
-            ours_rounds,
+            ours: f64::NAN,
+            ours_rounds: Vec::new(),
             peers: Vec::new(),
-        }
+        };
+        row.set_ours(ours_rounds);
+        row
+    }
+
+    /// Our figure in each round, and their median as `ours`.
+    fn set_ours(&mut self, rounds: Vec<f64>) {
+        self.ours = median(&rounds).unwrap_or(f64::NAN);
+        self.ours_rounds = rounds;
     }
 
     /// Adds a peer with its figure in each round (paired with ours round by round), or why it
@@ -153,8 +161,7 @@ pub(crate) fn compare(
             }
         }
     }
-    row.ours = median(&ours_rounds).unwrap_or(f64::NAN);
-    row.ours_rounds = ours_rounds;
+    row.set_ours(ours_rounds);
     for ((name, _), figures) in peers.into_iter().zip(peer_rounds) {
         row.peer(&name, figures);
     }
