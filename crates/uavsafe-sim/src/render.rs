@@ -96,6 +96,20 @@ pub struct Renderer {
 /// of its screen rectangle.
 type Binned = (f64, Prim, [f64; 2]);
 
+/// Every tile's [`Binned`] primitives, tile after tile in one buffer: tile `t`'s are
+/// `items[start[t]..start[t + 1]]`.
+struct TileLists {
+    start: Vec<u32>,
+    items: Vec<Binned>,
+}
+
+impl TileLists {
+    /// The primitives of tile `t` (row-major).
+    fn tile(&self, t: usize) -> &[Binned] {
+        &self.items[self.start[t] as usize..self.start[t + 1] as usize]
+    }
+}
+
 #[derive(Clone, Copy)]
 enum Prim {
     Box(usize),
@@ -220,15 +234,6 @@ impl Renderer {
         (tx0, ty0, tx1, ty1)
     }
 
-    fn bin(&self, lists: &mut [Vec<Binned>], rect: [f64; 4], z: f64, p: Prim) {
-        let (tx0, ty0, tx1, ty1) = self.tile_range(rect);
-        for ty in ty0..=ty1 {
-            for tx in tx0..=tx1 {
-                lists[ty * self.tiles_x + tx].push((z, p, [rect[1], rect[3]]));
-            }
-        }
-    }
-
     /// Number of 16×16 tiles of the image (the length of the flags of [`Renderer::render_tiles`]).
     pub fn tile_count(&self) -> usize {
         self.tiles_x * self.tiles_y
@@ -248,24 +253,60 @@ impl Renderer {
         }
     }
 
-    /// The primitives that can cover each 16×16 tile, nearest camera depth first.
-    fn tile_lists(&self, world: &World, pose: &DronePose, person: &[Capsule]) -> Vec<Vec<Binned>> {
-        let mut lists: Vec<Vec<Binned>> = vec![Vec::new(); self.tiles_x * self.tiles_y];
-        for (i, b) in world.boxes.iter().enumerate() {
-            if let Some((r, z)) = self.screen_rect(pose, b.aabb.min, b.aabb.max) {
-                self.bin(&mut lists, r, z, Prim::Box(i));
-            }
-        }
-        for (i, c) in person.iter().enumerate() {
+    /// The primitives that can cover each 16×16 tile (of those flagged in `filter`, if given),
+    /// nearest camera depth first, primitives of equal depth in the order boxes then capsules.
+    fn tile_lists(
+        &self,
+        world: &World,
+        pose: &DronePose,
+        person: &[Capsule],
+        filter: Option<&[bool]>,
+    ) -> TileLists {
+        let boxes = world.boxes.iter().enumerate();
+        let boxes = boxes.map(|(i, b)| (b.aabb.min, b.aabb.max, Prim::Box(i)));
+        let capsules = person.iter().enumerate().map(|(i, c)| {
             let (lo, hi) = c.bounds();
-            if let Some((r, z)) = self.screen_rect(pose, lo, hi) {
-                self.bin(&mut lists, r, z, Prim::Person(i));
+            (lo, hi, Prim::Person(i))
+        });
+        let mut prims: Vec<(f64, Prim, [f64; 4])> = boxes
+            .chain(capsules)
+            .filter_map(|(lo, hi, p)| self.screen_rect(pose, lo, hi).map(|(r, z)| (z, p, r)))
+            .collect();
+        // One stable sort of them all orders every tile's list: a tile takes its primitives in
+        // this order.
+        prims.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let wanted = |t: usize| filter.is_none_or(|f| f[t]);
+        let n = self.tiles_x * self.tiles_y;
+        let mut start = vec![0u32; n + 1];
+        let mut total = 0usize;
+        for &(_, _, r) in &prims {
+            let (tx0, ty0, tx1, ty1) = self.tile_range(r);
+            for ty in ty0..=ty1 {
+                for t in ty * self.tiles_x + tx0..=ty * self.tiles_x + tx1 {
+                    if wanted(t) {
+                        start[t + 1] += 1;
+                        total += 1;
+                    }
+                }
             }
         }
-        for l in &mut lists {
-            l.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for t in 0..n {
+            start[t + 1] += start[t];
         }
-        lists
+        let mut next = start.clone();
+        let mut items = vec![(0.0, Prim::Box(0), [0.0; 2]); total];
+        for &(z, p, r) in &prims {
+            let (tx0, ty0, tx1, ty1) = self.tile_range(r);
+            for ty in ty0..=ty1 {
+                for t in ty * self.tiles_x + tx0..=ty * self.tiles_x + tx1 {
+                    if wanted(t) {
+                        items[next[t] as usize] = (z, p, [r[1], r[3]]);
+                        next[t] += 1;
+                    }
+                }
+            }
+        }
+        TileLists { start, items }
     }
 
     /// Renders `world` and the `person` capsules seen from `pose` into `out` (resized as needed).
@@ -310,7 +351,7 @@ impl Renderer {
         filter: Option<&[bool]>,
     ) -> f64 {
         let w = self.size().0;
-        let lists = self.tile_lists(world, pose, person);
+        let lists = self.tile_lists(world, pose, person, filter);
         // Only lights near the drone matter (inverse-square fall-off).
         let lit = world.lighting_near(pose.pos, 6);
         out.rgb
@@ -318,32 +359,12 @@ impl Renderer {
             .zip(out.mask.par_chunks_mut(w))
             .enumerate()
             .map_init(RowPoints::default, |pts, (v, (rgb_row, mask_row))| {
-                pts.clear(w);
-                let row_min = self.trace_row(world, pose, person, &lists, filter, v, pts);
-                pts.shade(world, &lit);
-                for &(what, b, e, _) in &pts.runs {
-                    let (b, e) = (b as usize, e as usize);
-                    let c = match what & PERSON {
-                        0 => world.materials[what as usize].albedo,
-                        _ => person[(what & !PERSON) as usize].colour,
-                    };
-                    let pixels = pts.k[b..e].iter().zip(&pts.e[b..e]);
-                    let pixels = pixels.map(|(&k, &e)| [c[0] * k * e, c[1] * k * e, c[2] * k * e]);
-                    let is_person = (what & PERSON != 0) as u8;
-                    if filter.is_none() {
-                        // Every pixel of the row, in order.
-                        for (px, rgb) in rgb_row[b..e].iter_mut().zip(pixels) {
-                            *px = rgb;
-                        }
-                        mask_row[b..e].fill(is_person);
-                    } else {
-                        for (&u, rgb) in pts.col[b..e].iter().zip(pixels) {
-                            rgb_row[u as usize] = rgb;
-                            mask_row[u as usize] = is_person;
-                        }
-                    }
-                }
-                row_min
+                let row = Row {
+                    v,
+                    rgb: rgb_row,
+                    mask: mask_row,
+                };
+                render_row(self, world, pose, person, &lists, &lit, filter, row, pts)
             })
             .reduce(|| f64::INFINITY, f64::min)
     }
@@ -351,12 +372,13 @@ impl Renderer {
     /// The surface each flagged pixel of row `v` sees, into `pts`; returns the smallest background
     /// depth among them.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn trace_row(
         &self,
         world: &World,
         pose: &DronePose,
         person: &[Capsule],
-        lists: &[Vec<Binned>],
+        lists: &TileLists,
         filter: Option<&[bool]>,
         v: usize,
         pts: &mut RowPoints,
@@ -373,10 +395,10 @@ impl Renderer {
                 continue;
             }
             let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
-            trace_span(
+            trace_span_generic(
                 world,
                 person,
-                &lists[row_tiles + tx],
+                lists.tile(row_tiles + tx),
                 pose,
                 v as f64 + 0.5,
                 &self.rays[v * self.tiles_x + tx],
@@ -405,9 +427,13 @@ impl Renderer {
         if person.is_empty() {
             return;
         }
-        let lists = self.tile_lists(world, pose, person);
+        // Only the tiles the person's capsules can cover need their lists.
+        let mut tiles = vec![false; self.tile_count()];
+        self.mark_person_tiles(pose, person, &mut tiles);
+        let lists = self.tile_lists(world, pose, person, Some(&tiles));
         let mut span = Span::default();
-        for (ti, list) in lists.iter().enumerate() {
+        for ti in 0..self.tiles_x * self.tiles_y {
+            let list = lists.tile(ti);
             if !list.iter().any(|(_, p, _)| matches!(p, Prim::Person(_))) {
                 continue;
             }
@@ -422,6 +448,74 @@ impl Renderer {
             }
         }
     }
+}
+
+/// One row of an image being rendered: its index and its pixels.
+struct Row<'a> {
+    v: usize,
+    rgb: &'a mut [[f32; 3]],
+    mask: &'a mut [u8],
+}
+
+with_avx2! {
+    /// Renders row `row` (see [`Renderer::render_impl`]) with `pts` as scratch, and returns the
+    /// smallest background depth it sees.
+    #[allow(clippy::too_many_arguments)]
+    fn render_row(
+        r: &Renderer,
+        world: &World,
+        pose: &DronePose,
+        person: &[Capsule],
+        lists: &TileLists,
+        lit: &Lighting,
+        filter: Option<&[bool]>,
+        row: Row<'_>,
+        pts: &mut RowPoints,
+    ) -> f64 = render_row_generic;
+}
+
+/// See [`render_row`]: the tracing, shading and writing of a row, compiled in one piece so that
+/// their lanes are as wide as the CPU allows.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn render_row_generic(
+    r: &Renderer,
+    world: &World,
+    pose: &DronePose,
+    person: &[Capsule],
+    lists: &TileLists,
+    lit: &Lighting,
+    filter: Option<&[bool]>,
+    row: Row<'_>,
+    pts: &mut RowPoints,
+) -> f64 {
+    let w = r.size().0;
+    pts.clear(w);
+    let row_min = r.trace_row(world, pose, person, lists, filter, row.v, pts);
+    pts.shade(world, lit);
+    for &(what, b, e, _) in &pts.runs {
+        let (b, e) = (b as usize, e as usize);
+        let c = match what & PERSON {
+            0 => world.materials[what as usize].albedo,
+            _ => person[(what & !PERSON) as usize].colour,
+        };
+        let pixels = pts.k[b..e].iter().zip(&pts.e[b..e]);
+        let pixels = pixels.map(|(&k, &e)| [c[0] * k * e, c[1] * k * e, c[2] * k * e]);
+        let is_person = (what & PERSON != 0) as u8;
+        if filter.is_none() {
+            // Every pixel of the row, in order.
+            for (px, rgb) in row.rgb[b..e].iter_mut().zip(pixels) {
+                *px = rgb;
+            }
+            row.mask[b..e].fill(is_person);
+        } else {
+            for (&u, rgb) in pts.col[b..e].iter().zip(pixels) {
+                row.rgb[u as usize] = rgb;
+                row.mask[u as usize] = is_person;
+            }
+        }
+    }
+    row_min
 }
 
 with_avx2! {
@@ -711,6 +805,7 @@ impl RowPoints {
     /// depth among them. The positions, normals and face coordinates are taken in lanes: a ray's
     /// face axis (in its hit code) picks the components by selection, not by indexing.
     #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+    #[inline(always)]
     fn push_span(
         &mut self,
         span: &Span,
@@ -993,19 +1088,104 @@ mod tests {
     }
 
     #[test]
+    fn each_tile_lists_the_primitives_over_it_nearest_first() {
+        // Against binning each primitive on its own and sorting each tile's list: the same
+        // primitives in the same order; with a filter, the flagged tiles' lists alone.
+        let (world, r, pose) = aisles_view();
+        let body = Walker::standing(Subject::get(3), 0.5, 4.0, 0.7).body(0.0);
+        let key = |&(z, p, rows): &Binned| {
+            let p = match p {
+                Prim::Box(i) => i,
+                Prim::Person(i) => 1 << 20 | i,
+            };
+            (z.to_bits(), p, rows.map(f64::to_bits))
+        };
+        let bounds = world.boxes.iter().map(|b| (b.aabb.min, b.aabb.max));
+        let bounds: Vec<_> = bounds.chain(body.iter().map(|c| c.bounds())).collect();
+        let mut want = vec![Vec::new(); r.tile_count()];
+        for (i, &(lo, hi)) in bounds.iter().enumerate() {
+            let p = match i.checked_sub(world.boxes.len()) {
+                None => Prim::Box(i),
+                Some(j) => Prim::Person(j),
+            };
+            if let Some((rect, z)) = r.screen_rect(&pose, lo, hi) {
+                let (tx0, ty0, tx1, ty1) = r.tile_range(rect);
+                for ty in ty0..=ty1 {
+                    for tx in tx0..=tx1 {
+                        want[ty * r.tiles_x + tx].push((z, p, [rect[1], rect[3]]));
+                    }
+                }
+            }
+        }
+        for l in &mut want {
+            l.sort_by(|a, b| a.0.total_cmp(&b.0));
+        }
+        assert!(want.iter().any(|l| l.len() > 5));
+        let mut flags = vec![false; r.tile_count()];
+        r.mark_person_tiles(&pose, &body, &mut flags);
+        let all = r.tile_lists(&world, &pose, &body, None);
+        let some = r.tile_lists(&world, &pose, &body, Some(&flags));
+        for (t, want) in want.iter().enumerate() {
+            let want: Vec<_> = want.iter().map(key).collect();
+            let got: Vec<_> = all.tile(t).iter().map(key).collect();
+            assert_eq!(got, want, "tile {t}");
+            let got: Vec<_> = some.tile(t).iter().map(key).collect();
+            assert_eq!(got, if flags[t] { want } else { Vec::new() }, "tile {t}");
+        }
+    }
+
+    #[test]
+    fn the_avx2_build_renders_the_same_rows() {
+        // A whole render and one of the person's tiles only, row by row through the dispatched
+        // build (AVX2 where the CPU has it) and the generic one: the same pixels to the bit.
+        let (world, r, pose) = aisles_view();
+        let body = Walker::standing(Subject::get(3), 0.5, 4.0, 0.7).body(0.0);
+        let mut tiles = vec![false; r.tile_count()];
+        r.mark_person_tiles(&pose, &body, &mut tiles);
+        assert!(tiles.iter().any(|&t| t) && !tiles.iter().all(|&t| t));
+        let lit = world.lighting_near(pose.pos, 6);
+        let (w, h) = r.size();
+        for filter in [None, Some(&tiles[..])] {
+            let lists = r.tile_lists(&world, &pose, &body, filter);
+            let mut images = [Image::new(w, h), Image::new(w, h)];
+            let mut pts = RowPoints::default();
+            for (k, img) in images.iter_mut().enumerate() {
+                for (v, (rgb, mask)) in img
+                    .rgb
+                    .chunks_mut(w)
+                    .zip(img.mask.chunks_mut(w))
+                    .enumerate()
+                {
+                    let row = Row { v, rgb, mask };
+                    let render = [render_row, render_row_generic][k];
+                    render(
+                        &r, &world, &pose, &body, &lists, &lit, filter, row, &mut pts,
+                    );
+                }
+            }
+            let bits = |img: &Image| -> Vec<u32> {
+                img.rgb.iter().flatten().map(|c| c.to_bits()).collect()
+            };
+            assert_eq!(bits(&images[0]), bits(&images[1]));
+            assert_eq!(images[0].mask, images[1].mask);
+            assert!(images[0].mask.iter().any(|&m| m == 1));
+        }
+    }
+
+    #[test]
     fn the_avx2_build_traces_the_same_hits() {
         // Every span of a view with racks and the person: the dispatched tracer (AVX2 where the
         // CPU has it) and the generic build agree to the bit, so recordings do not depend on the
         // CPU.
         let (world, r, pose) = aisles_view();
         let body = Walker::standing(Subject::get(3), 0.5, 4.0, 0.7).body(0.0);
-        let lists = r.tile_lists(&world, &pose, &body);
+        let lists = r.tile_lists(&world, &pose, &body, None);
         let (w, h) = r.size();
         let mut people = 0;
         for v in 0..h {
             for tx in 0..r.tiles_x {
                 let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
-                let list = &lists[(v / TILE) * r.tiles_x + tx];
+                let list = lists.tile((v / TILE) * r.tiles_x + tx);
                 let rays = &r.rays[v * r.tiles_x + tx];
                 let row = v as f64 + 0.5;
                 let (mut a, mut b) = (Span::default(), Span::default());
