@@ -144,54 +144,20 @@ impl DvsSimulator {
         // looked for in lanes too: most of an image's pixels have not.
         log_intensity_into(intensity, eps, &mut self.next_log);
         std::mem::swap(&mut self.last_log, &mut self.next_log);
-        let quiet = |l1: f32, r: f32, on: f32, off: f32| (l1 - r < on) & (r - l1 < off);
-        let n = intensity.len();
-        for chunk in (0..n).step_by(CHUNK) {
-            let pixels = chunk..(chunk + CHUNK).min(n);
-            let lanes = self.last_log[pixels.clone()]
-                .iter()
-                .zip(&self.reference[pixels.clone()])
-                .zip(
-                    self.c_on[pixels.clone()]
-                        .iter()
-                        .zip(&self.c_off[pixels.clone()]),
-                );
-            if lanes.fold(true, |q, ((&l1, &r), (&on, &off))| {
-                q & quiet(l1, r, on, off)
-            }) {
-                continue;
-            }
-            for i in pixels {
-                let (l0, l1) = (self.next_log[i], self.last_log[i]);
-                let mut r = self.reference[i];
-                if quiet(l1, r, self.c_on[i], self.c_off[i]) {
-                    continue;
-                }
-                let slope = l1 - l0;
-                if slope > 0.0 {
-                    let c = self.c_on[i];
-                    while l1 - r >= c {
-                        r += c;
-                        let t = t0 + (((r - l0) / slope).clamp(0.0, 1.0) * dt).round() as i64;
-                        if t - self.last_event_us[i] >= refr {
-                            self.last_event_us[i] = t;
-                            ev.push(event_key(t - t0, i as u32, true));
-                        }
-                    }
-                } else if slope < 0.0 {
-                    let c = self.c_off[i];
-                    while r - l1 >= c {
-                        r -= c;
-                        let t = t0 + (((r - l0) / slope).clamp(0.0, 1.0) * dt).round() as i64;
-                        if t - self.last_event_us[i] >= refr {
-                            self.last_event_us[i] = t;
-                            ev.push(event_key(t - t0, i as u32, false));
-                        }
-                    }
-                }
-                self.reference[i] = r;
-            }
-        }
+        let levels = Levels {
+            before: &self.next_log,
+            now: &self.last_log,
+            c_on: &self.c_on,
+            c_off: &self.c_off,
+        };
+        let span = (t0, dt, refr);
+        crossings(
+            levels,
+            &mut self.reference,
+            &mut self.last_event_us,
+            span,
+            ev,
+        );
         // Noise: Poisson numbers of shot-noise (either polarity) and leak (ON) events over the
         // whole array, at uniformly drawn pixels and times. They do not move the memorised level.
         let n = (self.width * self.height) as f64;
@@ -226,6 +192,86 @@ impl DvsSimulator {
             }
         }));
         self.last_t_us = t_us;
+    }
+}
+
+/// One step's log intensities per pixel, before and now, and the pixels' ON and OFF thresholds.
+struct Levels<'a> {
+    before: &'a [f32],
+    now: &'a [f32],
+    c_on: &'a [f32],
+    c_off: &'a [f32],
+}
+
+with_avx2! {
+    /// The threshold crossings of one step from `t0` over `dt` µs (see [`DvsSimulator::step`])
+    /// as sort keys into `ev`, moving each pixel's `reference` level and `last_event_us`;
+    /// `span` is (t0, dt, refractory µs).
+    fn crossings(
+        lv: Levels<'_>,
+        reference: &mut [f32],
+        last_event_us: &mut [i64],
+        span: (i64, f32, i64),
+        ev: &mut Vec<u64>,
+    ) = crossings_generic;
+}
+
+/// See [`crossings`].
+#[inline(always)]
+fn crossings_generic(
+    lv: Levels<'_>,
+    reference: &mut [f32],
+    last_event_us: &mut [i64],
+    (t0, dt, refr): (i64, f32, i64),
+    ev: &mut Vec<u64>,
+) {
+    let quiet = |l1: f32, r: f32, on: f32, off: f32| (l1 - r < on) & (r - l1 < off);
+    let n = lv.now.len();
+    for chunk in (0..n).step_by(CHUNK) {
+        let pixels = chunk..(chunk + CHUNK).min(n);
+        let lanes = lv.now[pixels.clone()]
+            .iter()
+            .zip(&reference[pixels.clone()])
+            .zip(
+                lv.c_on[pixels.clone()]
+                    .iter()
+                    .zip(&lv.c_off[pixels.clone()]),
+            );
+        if lanes.fold(true, |q, ((&l1, &r), (&on, &off))| {
+            q & quiet(l1, r, on, off)
+        }) {
+            continue;
+        }
+        for i in pixels {
+            let (l0, l1) = (lv.before[i], lv.now[i]);
+            let mut r = reference[i];
+            if quiet(l1, r, lv.c_on[i], lv.c_off[i]) {
+                continue;
+            }
+            let slope = l1 - l0;
+            if slope > 0.0 {
+                let c = lv.c_on[i];
+                while l1 - r >= c {
+                    r += c;
+                    let t = t0 + (((r - l0) / slope).clamp(0.0, 1.0) * dt).round() as i64;
+                    if t - last_event_us[i] >= refr {
+                        last_event_us[i] = t;
+                        ev.push(event_key(t - t0, i as u32, true));
+                    }
+                }
+            } else if slope < 0.0 {
+                let c = lv.c_off[i];
+                while r - l1 >= c {
+                    r -= c;
+                    let t = t0 + (((r - l0) / slope).clamp(0.0, 1.0) * dt).round() as i64;
+                    if t - last_event_us[i] >= refr {
+                        last_event_us[i] = t;
+                        ev.push(event_key(t - t0, i as u32, false));
+                    }
+                }
+            }
+            reference[i] = r;
+        }
     }
 }
 
@@ -266,6 +312,39 @@ mod tests {
         for (a, &v) in a.iter().zip(&v) {
             assert_eq!(a.to_bits(), ln(v.max(0.0) + 0.005).to_bits());
         }
+    }
+
+    #[test]
+    fn the_avx2_crossings_are_those_of_the_generic_build() {
+        // 1 001 pixels of random levels and thresholds, some quiet, some crossing several
+        // times up or down, with a refractory period: the dispatched build (AVX2 where the CPU
+        // has it) and the generic one give the same events, levels and times to the bit.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let n = 1001;
+        let mut draw =
+            |lo: f32, hi: f32| -> Vec<f32> { (0..n).map(|_| rng.random_range(lo..hi)).collect() };
+        let (before, now) = (draw(-5.0, 0.0), draw(-5.0, 0.0));
+        let (c_on, c_off) = (draw(0.1, 0.4), draw(0.1, 0.4));
+        let reference: Vec<f32> = before
+            .iter()
+            .zip(draw(-0.05, 0.05))
+            .map(|(b, d)| b + d)
+            .collect();
+        let last: Vec<i64> = (0..n as i64).map(|i| 990 + i % 30).collect();
+        let run = |f: fn(Levels<'_>, &mut [f32], &mut [i64], (i64, f32, i64), &mut Vec<u64>)| {
+            let (mut r, mut l, mut ev) = (reference.clone(), last.clone(), Vec::new());
+            let lv = Levels {
+                before: &before,
+                now: &now,
+                c_on: &c_on,
+                c_off: &c_off,
+            };
+            f(lv, &mut r, &mut l, (1000, 833.0, 20), &mut ev);
+            (r.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), l, ev)
+        };
+        let (a, b) = (run(crossings), run(crossings_generic));
+        assert!(a.2.len() > 2 * n, "{} events", a.2.len());
+        assert_eq!(a, b);
     }
 
     #[test]
