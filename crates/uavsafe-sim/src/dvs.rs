@@ -331,7 +331,8 @@ mod tests {
             .map(|(b, d)| b + d)
             .collect();
         let last: Vec<i64> = (0..n as i64).map(|i| 990 + i % 30).collect();
-        let run = |f: fn(Levels<'_>, &mut [f32], &mut [i64], (i64, f32, i64), &mut Vec<u64>)| {
+        type Crossings = fn(Levels<'_>, &mut [f32], &mut [i64], (i64, f32, i64), &mut Vec<u64>);
+        let run = |f: Crossings| {
             let (mut r, mut l, mut ev) = (reference.clone(), last.clone(), Vec::new());
             let lv = Levels {
                 before: &before,

@@ -1168,7 +1168,7 @@ mod tests {
             };
             assert_eq!(bits(&images[0]), bits(&images[1]));
             assert_eq!(images[0].mask, images[1].mask);
-            assert!(images[0].mask.iter().any(|&m| m == 1));
+            assert!(images[0].mask.contains(&1));
         }
     }
 
