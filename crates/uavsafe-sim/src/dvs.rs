@@ -150,12 +150,16 @@ impl DvsSimulator {
             c_on: &self.c_on,
             c_off: &self.c_off,
         };
-        let span = (t0, dt, refr);
+        let step = Step {
+            t0,
+            dt,
+            refractory_us: refr,
+        };
         crossings(
             levels,
             &mut self.reference,
             &mut self.last_event_us,
-            span,
+            step,
             ev,
         );
         // Noise: Poisson numbers of shot-noise (either polarity) and leak (ON) events over the
@@ -195,6 +199,14 @@ impl DvsSimulator {
     }
 }
 
+/// One step's begin (µs), length (µs) and the refractory period (µs).
+#[derive(Clone, Copy)]
+struct Step {
+    t0: i64,
+    dt: f32,
+    refractory_us: i64,
+}
+
 /// One step's log intensities per pixel, before and now, and the pixels' ON and OFF thresholds.
 struct Levels<'a> {
     before: &'a [f32],
@@ -204,14 +216,13 @@ struct Levels<'a> {
 }
 
 with_avx2! {
-    /// The threshold crossings of one step from `t0` over `dt` µs (see [`DvsSimulator::step`])
-    /// as sort keys into `ev`, moving each pixel's `reference` level and `last_event_us`;
-    /// `span` is (t0, dt, refractory µs).
+    /// The threshold crossings of one `step` (see [`DvsSimulator::step`]) as sort keys into
+    /// `ev`, moving each pixel's `reference` level and `last_event_us`.
     fn crossings(
         lv: Levels<'_>,
         reference: &mut [f32],
         last_event_us: &mut [i64],
-        span: (i64, f32, i64),
+        step: Step,
         ev: &mut Vec<u64>,
     ) = crossings_generic;
 }
@@ -222,9 +233,10 @@ fn crossings_generic(
     lv: Levels<'_>,
     reference: &mut [f32],
     last_event_us: &mut [i64],
-    (t0, dt, refr): (i64, f32, i64),
+    step: Step,
     ev: &mut Vec<u64>,
 ) {
+    let (t0, dt, refr) = (step.t0, step.dt, step.refractory_us);
     let quiet = |l1: f32, r: f32, on: f32, off: f32| (l1 - r < on) & (r - l1 < off);
     let n = lv.now.len();
     for chunk in (0..n).step_by(CHUNK) {
@@ -331,7 +343,7 @@ mod tests {
             .map(|(b, d)| b + d)
             .collect();
         let last: Vec<i64> = (0..n as i64).map(|i| 990 + i % 30).collect();
-        type Crossings = fn(Levels<'_>, &mut [f32], &mut [i64], (i64, f32, i64), &mut Vec<u64>);
+        type Crossings = fn(Levels<'_>, &mut [f32], &mut [i64], Step, &mut Vec<u64>);
         let run = |f: Crossings| {
             let (mut r, mut l, mut ev) = (reference.clone(), last.clone(), Vec::new());
             let lv = Levels {
@@ -340,7 +352,12 @@ mod tests {
                 c_on: &c_on,
                 c_off: &c_off,
             };
-            f(lv, &mut r, &mut l, (1000, 833.0, 20), &mut ev);
+            let step = Step {
+                t0: 1000,
+                dt: 833.0,
+                refractory_us: 20,
+            };
+            f(lv, &mut r, &mut l, step, &mut ev);
             (r.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), l, ev)
         };
         let (a, b) = (run(crossings), run(crossings_generic));

@@ -275,36 +275,32 @@ impl Renderer {
         // One stable sort of them all orders every tile's list: a tile takes its primitives in
         // this order.
         prims.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let wanted = |t: usize| filter.is_none_or(|f| f[t]);
-        let n = self.tiles_x * self.tiles_y;
-        let mut start = vec![0u32; n + 1];
-        let mut total = 0usize;
-        for &(_, _, r) in &prims {
+        // Calls `f` with each flagged tile that a screen rectangle touches.
+        let tiles_of = |r: [f64; 4], f: &mut dyn FnMut(usize)| {
             let (tx0, ty0, tx1, ty1) = self.tile_range(r);
             for ty in ty0..=ty1 {
                 for t in ty * self.tiles_x + tx0..=ty * self.tiles_x + tx1 {
-                    if wanted(t) {
-                        start[t + 1] += 1;
-                        total += 1;
+                    if filter.is_none_or(|flags| flags[t]) {
+                        f(t);
                     }
                 }
             }
+        };
+        let n = self.tiles_x * self.tiles_y;
+        let mut start = vec![0u32; n + 1];
+        for &(_, _, r) in &prims {
+            tiles_of(r, &mut |t| start[t + 1] += 1);
         }
         for t in 0..n {
             start[t + 1] += start[t];
         }
         let mut next = start.clone();
-        let mut items = vec![(0.0, Prim::Box(0), [0.0; 2]); total];
+        let mut items = vec![(0.0, Prim::Box(0), [0.0; 2]); start[n] as usize];
         for &(z, p, r) in &prims {
-            let (tx0, ty0, tx1, ty1) = self.tile_range(r);
-            for ty in ty0..=ty1 {
-                for t in ty * self.tiles_x + tx0..=ty * self.tiles_x + tx1 {
-                    if wanted(t) {
-                        items[next[t] as usize] = (z, p, [r[1], r[3]]);
-                        next[t] += 1;
-                    }
-                }
-            }
+            tiles_of(r, &mut |t| {
+                items[next[t] as usize] = (z, p, [r[1], r[3]]);
+                next[t] += 1;
+            });
         }
         TileLists { start, items }
     }
