@@ -324,10 +324,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(p) = py {
         uavsafe_deploy::engine::use_python_for_onnxruntime(p);
     }
-    let tmp = std::env::temp_dir();
-    remove_stale_scratch(&tmp);
-    let scratch = tmp.join(format!("{SCRATCH_PREFIX}{}", std::process::id()));
-    std::fs::create_dir_all(&scratch).with_context(|| scratch.display().to_string())?;
+    // Each holds a few hundred MB of simulated recordings.
+    let scratch = crate::cmd::scratch::fresh(&std::env::temp_dir(), SCRATCH_PREFIX)?;
     let result = measure(&args, py, tpy, &scratch);
     std::fs::remove_dir_all(&scratch).ok();
     let mut report = result?;
@@ -345,31 +343,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// The scratch folder's name in the temp folder, before the process id.
 const SCRATCH_PREFIX: &str = "uavsafe-bench-all-";
-
-/// Removes the scratch folders of earlier runs whose process is gone (killed before it could
-/// remove its own): each holds a few hundred MB of simulated recordings. Where there is no
-/// `/proc` to ask, or a live process has the id, the folder stays.
-fn remove_stale_scratch(tmp: &Path) {
-    let proc = Path::new("/proc");
-    if !proc.join("self").exists() {
-        return;
-    }
-    let Ok(entries) = std::fs::read_dir(tmp) else {
-        return;
-    };
-    for e in entries.flatten() {
-        let name = e.file_name();
-        let pid = name
-            .to_str()
-            .and_then(|n| n.strip_prefix(SCRATCH_PREFIX))
-            .and_then(|p| p.parse::<u32>().ok());
-        if let Some(pid) = pid
-            && !proc.join(pid.to_string()).exists()
-        {
-            std::fs::remove_dir_all(e.path()).ok();
-        }
-    }
-}
 
 fn say(args: &Args, what: &str) {
     if !args.json {

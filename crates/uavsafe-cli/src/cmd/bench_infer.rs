@@ -52,8 +52,7 @@ pub(crate) fn torch_timing(
 ) -> anyhow::Result<EngineTiming> {
     // Carried in the binary, so that an installed `uavsafe` runs it from anywhere; written to a
     // scratch folder beside the model it imports (torch_train.py).
-    let dir = std::env::temp_dir().join(format!("uavsafe-torch-peer-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).with_context(|| dir.display().to_string())?;
+    let dir = crate::cmd::scratch::fresh(&std::env::temp_dir(), "uavsafe-torch-peer-")?;
     for (name, text) in [
         (
             "torch_infer.py",
@@ -157,7 +156,5 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// A fresh scratch folder under the system temp dir for the exported file.
 fn tempfile_dir() -> anyhow::Result<PathBuf> {
-    let d = std::env::temp_dir().join(format!("uavsafe-bench-infer-{}", std::process::id()));
-    std::fs::create_dir_all(&d).with_context(|| d.display().to_string())?;
-    Ok(d)
+    crate::cmd::scratch::fresh(&std::env::temp_dir(), "uavsafe-bench-infer-")
 }

@@ -12,5 +12,6 @@ pub mod experiment;
 pub mod export;
 pub mod inspect;
 pub mod preview;
+pub mod scratch;
 pub mod simulate;
 pub mod train;
