@@ -42,11 +42,6 @@ pub struct BenchResult {
     pub peak_rss_mb: Option<f64>,
 }
 
-/// The thread count rayon (and so the flex backend) uses.
-fn threads() -> usize {
-    rayon::current_num_threads()
-}
-
 /// Peak resident set size of this process in MiB, from `/proc/self/status`.
 fn peak_rss_mb() -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
@@ -123,7 +118,7 @@ pub fn bench_train(config: &TrainConfig, batch: usize, steps: usize) -> Result<B
         width: w,
         steps,
         samples_per_s: (batch * steps) as f64 / timed,
-        threads: threads(),
+        threads: rayon::current_num_threads(),
         forward_s: forward / steps as f64,
         backward_s: backward / steps as f64,
         optimizer_s: update / steps as f64,

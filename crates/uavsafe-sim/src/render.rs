@@ -286,7 +286,7 @@ impl Renderer {
                 }
             }
         };
-        let n = self.tiles_x * self.tiles_y;
+        let n = self.tile_count();
         let mut start = vec![0u32; n + 1];
         for &(_, _, r) in &prims {
             tiles_of(r, &mut |t| start[t + 1] += 1);
@@ -428,11 +428,8 @@ impl Renderer {
         self.mark_person_tiles(pose, person, &mut tiles);
         let lists = self.tile_lists(world, pose, person, Some(&tiles));
         let mut span = Span::default();
-        for ti in 0..self.tiles_x * self.tiles_y {
+        for ti in (0..self.tile_count()).filter(|&t| tiles[t]) {
             let list = lists.tile(ti);
-            if !list.iter().any(|(_, p, _)| matches!(p, Prim::Person(_))) {
-                continue;
-            }
             let (tx, ty) = (ti % self.tiles_x, ti / self.tiles_x);
             let (u0, u1) = (tx * TILE, ((tx + 1) * TILE).min(w));
             for v in ty * TILE..((ty + 1) * TILE).min(h) {

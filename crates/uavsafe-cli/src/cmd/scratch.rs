@@ -16,7 +16,7 @@ pub(crate) fn fresh(tmp: &Path, prefix: &str) -> anyhow::Result<PathBuf> {
 
 /// Removes the folders `PREFIX<pid>` under `tmp` whose process is gone. Where there is no
 /// `/proc` to ask, or a live process has the id, the folder stays.
-pub(crate) fn remove_stale(tmp: &Path, prefix: &str) {
+fn remove_stale(tmp: &Path, prefix: &str) {
     let proc = Path::new("/proc");
     if !proc.join("self").exists() {
         return;
