@@ -45,9 +45,20 @@ pub struct DvsAccumulator {
     cells: Vec<Cell>,
     /// `[sum, count]` flushed out of `cells`; empty until a cell would overflow.
     spill: Vec<[u64; 2]>,
+    /// While `listed`: the cells given an event since the last `finish` (a flushed one twice). A
+    /// 10 ms window touches a few thousand of the 180 000 cells of a full-size frame, and `finish`
+    /// then visits only these.
+    touched: Vec<u32>,
+    /// Whether `touched` lists every cell with an event; off once the events since the last
+    /// `finish` outnumber [`LIST_SHARE`] of the cells, and `finish` visits them all.
+    listed: bool,
 }
 
 const OUTSIDE: u32 = u32::MAX;
+
+/// Listing the cells pays while the events number at most one in `LIST_SHARE` of the cells: past
+/// that, most cells are touched and one pass over all of them is cheaper than the list.
+const LIST_SHARE: usize = 8;
 
 impl DvsAccumulator {
     /// For a `width` × `height` sensor and an integer `downscale` ≥ 1 (output
@@ -80,6 +91,8 @@ impl DvsAccumulator {
             row,
             cells: vec![Cell::default(); 2 * out_w * out_h],
             spill: Vec::new(),
+            touched: Vec::new(),
+            listed: true,
         }
     }
 
@@ -95,11 +108,32 @@ impl DvsAccumulator {
 
     /// Adds the events with `t0 <= t_us < t0 + window_us` (any order); others are counted and ignored.
     pub fn accumulate(&mut self, events: &[Event], t0: i64, window_us: i64) -> AccumStats {
+        let cells = 2 * self.out_w * self.out_h;
+        if self.listed && self.touched.len() + events.len() > cells / LIST_SHARE {
+            self.listed = false;
+            self.touched.clear();
+        }
+        if self.listed {
+            self.add::<true>(events, t0, window_us)
+        } else {
+            self.add::<false>(events, t0, window_us)
+        }
+    }
+
+    /// [`DvsAccumulator::accumulate`], listing the cells it touches where `LIST`.
+    fn add<const LIST: bool>(&mut self, events: &[Event], t0: i64, window_us: i64) -> AccumStats {
         let n = self.out_w * self.out_h;
         let win = window_us.max(0) as u64;
         let (mut used, mut outside_window) = (0u64, 0u64);
         let cells = &mut self.cells[..2 * n];
         let (col, row) = (&self.col[..], &self.row[..]);
+        // Each event writes its cell's index at the list's end and keeps it only where the cell
+        // was empty: no branch on a load that misses the cache as often as not.
+        let base = self.touched.len();
+        if LIST {
+            self.touched.resize(base + events.len(), 0);
+        }
+        let (list, mut listed) = (&mut self.touched[base..], 0usize);
         for e in events {
             let dt = e.t_us.wrapping_sub(t0) as u64;
             if dt >= win {
@@ -113,6 +147,11 @@ impl DvsAccumulator {
             }
             let i = (r + c) as usize + if e.on { 0 } else { n };
             if let Some(cell) = cells.get_mut(i) {
+                // A flushed cell back at zero is listed twice; `finish` skips the second.
+                if LIST {
+                    list[listed] = i as u32;
+                    listed += (cell.cnt == 0) as usize;
+                }
                 let s = cell.sum as u64 + dt;
                 if s <= u32::MAX as u64 && cell.cnt < u32::MAX {
                     cell.sum = s as u32;
@@ -129,6 +168,9 @@ impl DvsAccumulator {
                 used += 1;
             }
         }
+        if LIST {
+            self.touched.truncate(base + listed);
+        }
         let in_window = events.len() as u64 - outside_window;
         AccumStats {
             used,
@@ -138,7 +180,7 @@ impl DvsAccumulator {
     }
 
     /// Writes the positive and negative frames (`width() * height()` each, row-major) and clears the
-    /// accumulator.
+    /// accumulator. Panics if `pos` or `neg` is shorter than a frame.
     pub fn finish(&mut self, window_us: i64, pos: &mut [f32], neg: &mut [f32]) {
         let n = self.out_w * self.out_h;
         let inv = 1.0 / window_us.max(1) as f64;
@@ -149,20 +191,44 @@ impl DvsAccumulator {
                 (s as f64 * inv / c as f64) as f32
             }
         };
-        for (k, out) in [pos, neg].into_iter().enumerate() {
-            let cells = &self.cells[k * n..(k + 1) * n];
-            if self.spill.is_empty() {
-                for (o, c) in out.iter_mut().zip(cells) {
-                    *o = value(c.sum as u64, c.cnt as u64);
-                }
-            } else {
-                let spill = &self.spill[k * n..(k + 1) * n];
-                for ((o, c), sp) in out.iter_mut().zip(cells).zip(spill) {
-                    *o = value(sp[0] + c.sum as u64, sp[1] + c.cnt as u64);
+        let (pos, neg) = (&mut pos[..n], &mut neg[..n]);
+        if self.listed {
+            pos.fill(0.0);
+            neg.fill(0.0);
+            for &i in &self.touched {
+                let i = i as usize;
+                let c = std::mem::take(&mut self.cells[i]);
+                let (s, k) = match self.spill.get_mut(i).map(std::mem::take) {
+                    Some(sp) => (sp[0] + c.sum as u64, sp[1] + c.cnt as u64),
+                    None => (c.sum as u64, c.cnt as u64),
+                };
+                // A flushed cell's second listing finds it taken already.
+                if k > 0 {
+                    if i < n {
+                        pos[i] = value(s, k);
+                    } else {
+                        neg[i - n] = value(s, k);
+                    }
                 }
             }
+        } else {
+            for (k, out) in [pos, neg].into_iter().enumerate() {
+                let cells = &self.cells[k * n..(k + 1) * n];
+                if self.spill.is_empty() {
+                    for (o, c) in out.iter_mut().zip(cells) {
+                        *o = value(c.sum as u64, c.cnt as u64);
+                    }
+                } else {
+                    let spill = &self.spill[k * n..(k + 1) * n];
+                    for ((o, c), sp) in out.iter_mut().zip(cells).zip(spill) {
+                        *o = value(sp[0] + c.sum as u64, sp[1] + c.cnt as u64);
+                    }
+                }
+            }
+            self.cells.fill(Cell::default());
         }
-        self.cells.fill(Cell::default());
+        self.touched.clear();
+        self.listed = true;
         self.spill.clear();
     }
 }
@@ -341,6 +407,75 @@ mod tests {
             .collect();
         let (pos, neg, _) = dvs_frames(&events, 10_000, w, h, 1);
         assert_eq!((pos, neg), reference(&events, 0, DVS_WINDOW_US, w, h));
+    }
+
+    /// `n` events of an LCG over and around a 10 ms window at t0 = 0, some outside a
+    /// `w` × `h` sensor.
+    fn lcg_events(n: usize, w: usize, h: usize, seed: u64) -> Vec<Event> {
+        let mut s = seed;
+        let mut next = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 33) as i64
+        };
+        (0..n)
+            .map(|_| {
+                ev(
+                    next() % 14_000 - 2_000,
+                    (next() % (w as i64 + 3)) as u16,
+                    (next() % (h as i64 + 2)) as u16,
+                    next() % 2 == 0,
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn listed_and_full_passes_give_the_definition() {
+        // A full-size frame: 5 000 events list their cells, 50 000 in one call do not, and
+        // batches of 5 000 switch from the list to the full pass partway.
+        let (w, h) = (346, 260);
+        let mut acc = DvsAccumulator::new(w, h, 1);
+        let (mut p, mut n) = (vec![f32::NAN; w * h], vec![f32::NAN; w * h]);
+        for (batches, size, listed) in [
+            (1, 5_000, true),
+            (1, 50_000, false),
+            (10, 5_000, false),
+            (1, 5_000, true),
+        ] {
+            let events = lcg_events(batches * size, w, h, size as u64 + batches as u64);
+            for (k, b) in events.chunks(size).enumerate() {
+                acc.accumulate(b, 0, DVS_WINDOW_US);
+                if k == 0 {
+                    assert_eq!(acc.listed, size == 5_000, "a first batch of {size}");
+                }
+            }
+            assert_eq!(acc.listed, listed, "{batches} × {size} events");
+            acc.finish(DVS_WINDOW_US, &mut p, &mut n);
+            let want = reference(&events, 0, DVS_WINDOW_US, w, h);
+            assert!((p.clone(), n.clone()) == want, "{batches} × {size} events");
+        }
+    }
+
+    #[test]
+    fn a_cell_flushed_while_listed_keeps_its_events() {
+        // 4.2 M cells keep 500 000 events listed; one pixel's sum passes u32::MAX, is flushed
+        // and listed again by the events after it.
+        let (w, h) = (2048, 1024);
+        let mut events = vec![ev(9_999, 5, 3, true); 450_000];
+        events.extend([ev(1_000, 5, 3, true), ev(3_000, 7, 2, false)]);
+        events.extend(vec![ev(2_000, 5, 3, true); 49_998]);
+        let (pos, neg, st) = dvs_frames(&events, 10_000, w, h, 1);
+        assert_eq!(st.used, 500_000);
+        let (sum, cnt) = (
+            450_000.0 * 9_999.0 + 1_000.0 + 49_998.0 * 2_000.0,
+            500_000.0 - 1.0,
+        );
+        let want = (sum / 10_000.0 / cnt) as f32;
+        assert_eq!((pos[3 * w + 5], neg[2 * w + 7]), (want, 0.3));
+        let others = pos.iter().chain(&neg).filter(|v| **v != 0.0).count();
+        assert_eq!(others, 2);
     }
 
     #[test]

@@ -208,12 +208,11 @@ impl TensorBuilder {
         let (g_out, b_out) = rest.split_at_mut(n);
         let s = self.spec.downscale as usize;
         if s == 1 {
-            // v / 255 exactly, by table.
-            let lut: [f32; 256] = std::array::from_fn(|v| v as f32 / 255.0);
-            for (i, p) in px.chunks_exact(c).take(n).enumerate() {
-                r_out[i] = lut[p[ro] as usize];
-                g_out[i] = lut[p[go] as usize];
-                b_out[i] = lut[p[bo] as usize];
+            // The pixel's layout as constants, so that the loop compiles without index checks.
+            match frame.format {
+                PixelFormat::Gray => planes::<1, 0, 0, 0>(px, r_out, g_out, b_out),
+                PixelFormat::Bgr => planes::<3, 2, 1, 0>(px, r_out, g_out, b_out),
+                PixelFormat::Bgra => planes::<4, 2, 1, 0>(px, r_out, g_out, b_out),
             }
             return;
         }
@@ -237,6 +236,23 @@ impl TensorBuilder {
                 b_out[i] = a[2] as f32 * inv;
             }
         }
+    }
+}
+
+/// R, G and B of `C`-byte pixels (R at byte `R` of a pixel, G at `G`, B at `B`) as v / 255, each
+/// exactly the quotient, into three planes.
+fn planes<const C: usize, const R: usize, const G: usize, const B: usize>(
+    px: &[u8],
+    r_out: &mut [f32],
+    g_out: &mut [f32],
+    b_out: &mut [f32],
+) {
+    let lut: [f32; 256] = std::array::from_fn(|v| v as f32 / 255.0);
+    let planes = r_out.iter_mut().zip(g_out.iter_mut()).zip(b_out.iter_mut());
+    for (p, ((r, g), b)) in px.chunks_exact(C).zip(planes) {
+        *r = lut[p[R] as usize];
+        *g = lut[p[G] as usize];
+        *b = lut[p[B] as usize];
     }
 }
 
@@ -321,6 +337,28 @@ mod tests {
             let v = f.pixels[i] as f32 / 255.0;
             assert_eq!((t[i], t[6 + i], t[12 + i]), (v, v, v));
         }
+    }
+
+    #[test]
+    fn bgra_drops_alpha_and_every_value_is_the_quotient() {
+        // Every byte value in each of B, G and R; alpha (byte 3) never reaches T.
+        let f = frame(16, 16, PixelFormat::Bgra, |x, y, k| {
+            [
+                (x * 16 + y) as u8,
+                (255 - x * 16 - y) as u8,
+                (y * 16 + x) as u8,
+                77,
+            ][k]
+        });
+        let mut b = TensorBuilder::new(TensorSpec::default(), &intr(16, 16), None).unwrap();
+        // A buffer of an earlier tensor: building overwrites every element.
+        let mut t = vec![f32::NAN; b.len()];
+        b.build(&f, &[], &[], None, &mut t).unwrap();
+        for (i, p) in f.pixels.chunks_exact(4).enumerate() {
+            let q = |v: u8| v as f32 / 255.0;
+            assert_eq!((t[i], t[256 + i], t[512 + i]), (q(p[2]), q(p[1]), q(p[0])));
+        }
+        assert!(t[768..].iter().all(|v| *v == 0.0));
     }
 
     #[test]

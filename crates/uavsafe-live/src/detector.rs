@@ -243,6 +243,7 @@ pub fn detect(
             pre.push(pre_ms);
             inf.push(inf_ms);
             on_frame(&r, &f)?;
+            replay.recycle(std::mem::take(&mut f.tensor));
         }
         radar_sync_seen |= replay.monitor().radar_checked();
         rejected += replay.watchdog().rejected();

@@ -484,10 +484,14 @@ impl HealthMonitor {
         let max = px.iter().copied().max().unwrap_or(0);
         let c = frame.format.channels().max(1);
         let n = px.len() / c;
-        let saturated = px
-            .chunks_exact(c)
-            .filter(|p| p.iter().all(|&v| v == 255))
-            .count();
+        // Only a frame with a byte at 255 can have a saturated pixel.
+        let saturated = if max < 255 {
+            0
+        } else {
+            px.chunks_exact(c)
+                .filter(|p| p.iter().all(|&v| v == 255))
+                .count()
+        };
         let mut fault = |kind, reason: String| {
             r.faults.push(Fault {
                 modality: Modality::Rgb,

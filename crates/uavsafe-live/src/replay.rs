@@ -437,6 +437,10 @@ pub struct Replay<I> {
     pending: Option<Admitted>,
     width: u32,
     height: u32,
+    /// A tensor handed back by [`Replay::recycle`], filled again by the next output: building
+    /// overwrites every element, and a fresh 2 MiB buffer per frame costs a zeroing pass (or, where
+    /// the allocator maps large blocks, a page fault per 4 KiB).
+    spare: Option<Vec<f32>>,
 }
 
 impl Replay<LiveStream> {
@@ -482,6 +486,7 @@ impl<I: Iterator<Item = Result<LiveItem, LiveError>>> Replay<I> {
             pending: None,
             width: i.width,
             height: i.height,
+            spare: None,
         })
     }
 
@@ -564,7 +569,11 @@ impl<I: Iterator<Item = Result<LiveItem, LiveError>>> Replay<I> {
     /// Builds the output for `frame` (a real one, or the black stand-in of a missing one).
     fn output(&mut self, frame: Frame, missing: bool) -> Result<LiveFrame, LiveError> {
         let t0 = std::time::Instant::now();
-        let mut tensor = vec![0.0f32; self.tensorizer.len()];
+        let len = self.tensorizer.len();
+        let mut tensor = match self.spare.take() {
+            Some(t) if t.len() == len => t,
+            _ => vec![0.0f32; len],
+        };
         let stats = self.tensorizer.build(&frame, &mut tensor)?;
         let window = self.tensorizer.window(frame.t_us);
         let mut health = if missing {
@@ -592,6 +601,12 @@ impl<I: Iterator<Item = Result<LiveItem, LiveError>>> Replay<I> {
             health,
             preprocess_s: t0.elapsed().as_secs_f64(),
         })
+    }
+
+    /// Hands back a tensor of an earlier output (once the model has read it), for the next output
+    /// to be built into instead of a new allocation.
+    pub fn recycle(&mut self, tensor: Vec<f32>) {
+        self.spare = Some(tensor);
     }
 
     /// The black frame that stands in for a missing one at `t_us`.

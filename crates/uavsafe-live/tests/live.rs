@@ -103,14 +103,28 @@ fn live_tensor_of_every_frame_equals_the_training_tensor() {
                 FrameDataset::new(std::slice::from_ref(folder), spec, Some(&cal), None).unwrap();
             let (rec, live) = replay(folder, spec, Some(&cal));
             assert_eq!(live.len(), ds.len(), "one live frame per RGB frame");
+            // Bit-exact: compare the f32 bit patterns.
+            let bits = |t: &[f32]| t.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            // Each tensor built into the last one's buffer, handed back poisoned, is the same.
+            let proj = cal.projector(rec.meta().radar.d_max_m);
+            let mut again = Replay::open(&rec, spec, Some(proj), HealthConfig::default()).unwrap();
+            let mut k = 0;
+            while let Some(mut f) = again.next_frame().unwrap() {
+                assert!(
+                    bits(&f.tensor) == bits(&live[k].tensor),
+                    "recycled frame {k}"
+                );
+                f.tensor.fill(f32::NAN);
+                again.recycle(f.tensor);
+                k += 1;
+            }
+            assert_eq!(k, live.len());
             let (mut columns, mut radar_equal) = (0usize, 0usize);
             for (i, f) in live.iter().enumerate() {
                 let s = ds.get(i).unwrap();
                 assert_eq!(f.index, s.frame);
                 let plane = s.height * s.width;
                 assert_eq!(f.tensor.len(), 6 * plane);
-                // Bit-exact: compare the f32 bit patterns.
-                let bits = |t: &[f32]| t.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
                 assert!(
                     bits(&f.tensor[..5 * plane]) == bits(&s.tensor[..5 * plane]),
                     "{folder:?} downscale {downscale} frame {i}: channels 0-4 differ"

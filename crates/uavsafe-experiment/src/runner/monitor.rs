@@ -62,6 +62,7 @@ impl MonitorZeroing {
                 if !f.missing {
                     frames.insert(f.index, f.health.zeroing);
                 }
+                replay.recycle(f.tensor);
             }
         }
         let mut counts = ZeroCounts::default();
