@@ -307,6 +307,14 @@ pub struct HealthMonitor {
     streaks: Vec<u32>,
 }
 
+/// The `C`-byte pixels of `px` with every byte at 255, counted with the pixel size a constant (a
+/// loop the compiler can unroll and vectorise).
+fn saturated_pixels<const C: usize>(px: &[u8]) -> usize {
+    px.chunks_exact(C)
+        .map(|p| (p.iter().fold(255u8, |a, &v| a & v) == 255) as usize)
+        .sum()
+}
+
 impl HealthMonitor {
     /// A monitor for a `width` × `height` camera.
     pub fn new(cfg: HealthConfig, width: usize, height: usize) -> Self {
@@ -485,12 +493,15 @@ impl HealthMonitor {
         let c = frame.format.channels().max(1);
         let n = px.len() / c;
         // Only a frame with a byte at 255 can have a saturated pixel.
-        let saturated = if max < 255 {
-            0
-        } else {
-            px.chunks_exact(c)
+        let saturated = match c {
+            _ if max < 255 => 0,
+            1 => saturated_pixels::<1>(px),
+            3 => saturated_pixels::<3>(px),
+            4 => saturated_pixels::<4>(px),
+            _ => px
+                .chunks_exact(c)
                 .filter(|p| p.iter().all(|&v| v == 255))
-                .count()
+                .count(),
         };
         let mut fault = |kind, reason: String| {
             r.faults.push(Fault {
@@ -768,6 +779,9 @@ mod tests {
         assert_eq!(kinds(&r), [FaultKind::Saturated]);
         // 30 of 32 pixels saturated (93.8 %) is flagged, 28 of 32 (87.5 %) is not.
         let r = m.on_frame(&frame(22_000, |k| if k < 84 { 255 } else { 7 }), &[]);
+        assert!(r.faults.is_empty(), "{r:?}");
+        // Two of each pixel's three bytes at 255 is no saturated pixel.
+        let r = m.on_frame(&frame(23_000, |k| if k % 3 == 1 { 7 } else { 255 }), &[]);
         assert!(r.faults.is_empty(), "{r:?}");
     }
 
