@@ -105,16 +105,34 @@ fn plane(
         let base = (y * p.w) as u32;
         let m = &mut row_max[y * p.ow..(y + 1) * p.ow];
         let a = &mut row_arg[y * p.ow..(y + 1) * p.ow];
-        // SqueezeNet's 3-wide windows, unrolled where the window is whole.
-        let whole = if p.k == 3 { (p.w - 3) / p.s + 1 } else { 0 };
-        for (ox, (m, a)) in m.iter_mut().zip(a.iter_mut()).take(whole).enumerate() {
-            let x0 = ox * p.s;
-            let [v0, v1, v2] = [line[x0], line[x0 + 1], line[x0 + 2]];
-            let w1 = v1 > v0;
-            let (b, i) = (if w1 { v1 } else { v0 }, x0 as u32 + w1 as u32);
-            let w2 = v2 > b;
-            *m = if w2 { v2 } else { b };
-            *a = base + if w2 { x0 as u32 + 2 } else { i };
+        let mut whole = 0;
+        if p.k == 3 && p.s == 2 {
+            // SqueezeNet's windows as chunks of two (the window's first two columns, then the
+            // next chunk's first): no index to bound-check, so the loop vectorises. The zip
+            // reaches window `ox` while 2·ox + 3 ≤ w; the windows after it take the general
+            // loop below.
+            whole = ((p.w - 2) / 2).min(p.ow);
+            let pairs = line.chunks_exact(2).zip(line[2..].chunks_exact(2));
+            for (ox, ((m, a), (v, next))) in m.iter_mut().zip(a.iter_mut()).zip(pairs).enumerate() {
+                let x0 = base + 2 * ox as u32;
+                let w1 = v[1] > v[0];
+                let (b, i) = (if w1 { v[1] } else { v[0] }, x0 + w1 as u32);
+                let w2 = next[0] > b;
+                *m = if w2 { next[0] } else { b };
+                *a = if w2 { x0 + 2 } else { i };
+            }
+        } else if p.k == 3 {
+            // 3-wide windows at another stride, unrolled where the window is whole.
+            whole = (p.w - 3) / p.s + 1;
+            for (ox, (m, a)) in m.iter_mut().zip(a.iter_mut()).take(whole).enumerate() {
+                let x0 = ox * p.s;
+                let [v0, v1, v2] = [line[x0], line[x0 + 1], line[x0 + 2]];
+                let w1 = v1 > v0;
+                let (b, i) = (if w1 { v1 } else { v0 }, x0 as u32 + w1 as u32);
+                let w2 = v2 > b;
+                *m = if w2 { v2 } else { b };
+                *a = base + if w2 { x0 as u32 + 2 } else { i };
+            }
         }
         for ox in whole..p.ow {
             let x0 = ox * p.s;
@@ -406,7 +424,11 @@ mod tests {
             (3, 2, true, 32, 42),
             (3, 2, true, 9, 4),
             (3, 2, false, 65, 86),
+            (3, 2, true, 15, 43),
+            (3, 2, false, 16, 21),
+            (3, 2, true, 7, 3),
             (2, 2, false, 6, 7),
+            (3, 1, false, 5, 8),
         ] {
             let pool = MaxPool2dConfig::new([k, k])
                 .with_strides([s, s])
@@ -462,6 +484,48 @@ mod tests {
             backward(&p, &[1, 1], &[0.5, 2.0]),
             [0.0, 2.5, 0.0, 0.0, 0.0, 0.0]
         );
+    }
+
+    #[test]
+    fn ties_go_to_the_first_maximum_in_row_major_order() {
+        // Values from {0, 1, 2}: most windows hold a tie. The oracle scans each window row by
+        // row and keeps the first strict maximum.
+        let mut rng = ChaCha8Rng::seed_from_u64(24);
+        for (k, s, h, w) in [(3, 2, 9, 12), (3, 2, 8, 11), (3, 2, 3, 3), (3, 1, 6, 7)] {
+            let (oh, ow) = (
+                out_len(h, k, s, true).unwrap(),
+                out_len(w, k, s, true).unwrap(),
+            );
+            let p = PoolShape {
+                planes: 3,
+                h,
+                w,
+                k,
+                s,
+                oh,
+                ow,
+            };
+            let x: Vec<f32> = (0..3 * h * w)
+                .map(|_| rand::Rng::random_range(&mut rng, 0..3) as f32)
+                .collect();
+            let mut want = Vec::new();
+            for plane in x.chunks_exact(h * w) {
+                for oy in 0..oh {
+                    for ox in 0..ow {
+                        let mut at = oy * s * w + ox * s;
+                        for y in oy * s..(oy * s + k).min(h) {
+                            for x in ox * s..(ox * s + k).min(w) {
+                                if plane[y * w + x] > plane[at] {
+                                    at = y * w + x;
+                                }
+                            }
+                        }
+                        want.push(at as u32);
+                    }
+                }
+            }
+            assert_eq!(forward(&p, &x).1, want, "k {k} s {s} {h}×{w}");
+        }
     }
 
     #[test]
