@@ -1,5 +1,5 @@
 //! `f32` buffers in and out of flex tensors, for the backend operations of this crate
-//! ([`crate::fire_op`], [`crate::max_pool`], [`crate::conv_op`]).
+//! ([`crate::fire_op`], [`crate::max_pool`], [`crate::conv_op`], [`crate::im2col`]).
 
 use burn::backend::flex::FlexTensor;
 use burn::tensor::{DType, Shape, TensorData};

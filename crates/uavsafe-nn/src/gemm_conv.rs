@@ -9,7 +9,8 @@
 //! products. The forward values are the same convolution, summed in another order.
 //!
 //! [`conv2d`] takes this path only while the weight is tracked by autodiff (training); inference
-//! and ONNX export keep burn's `Conv2d`, so exported graphs still contain `Conv` nodes.
+//! and ONNX export keep burn's `Conv2d`, so exported graphs still contain `Conv` nodes. On flex the
+//! column matrix is [`crate::im2col`]'s operation; elsewhere strided slices and a concatenation.
 
 use burn::nn::PaddingConfig2d;
 use burn::nn::conv::Conv2d;
@@ -71,6 +72,8 @@ pub fn matmul_conv(
     let wo = (w + left + right - kw) / stride[1] + 1;
     let cols = if kh == 1 && kw == 1 && stride == [1, 1] && padding == [0; 4] {
         x.reshape([n, c, h * w])
+    } else if let Some(cols) = crate::im2col::im2col(&x, [kh, kw], stride, padding) {
+        cols
     } else {
         let x = if padding == [0; 4] {
             x

@@ -22,6 +22,7 @@ mod flex_tensor;
 pub mod gemm_conv;
 pub mod heads;
 pub mod highway;
+pub mod im2col;
 mod init;
 pub mod max_pool;
 pub mod model;
