@@ -7,8 +7,6 @@
 //! slice copied element by element through its general strided iterator: at 6×65×86, batch 16,
 //! that copy was about 6 % of a training step for the stem alone.
 
-use std::sync::Arc;
-
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
@@ -198,7 +196,7 @@ impl Im2colBackend for Flex {
 struct Im2colNode;
 
 impl Backward<Flex, 1> for Im2colNode {
-    type State = Arc<ColShape>;
+    type State = ColShape;
 
     fn backward(
         self,
@@ -231,7 +229,7 @@ impl<C: CheckpointStrategy> Im2colBackend for Autodiff<Flex, C> {
             OpsKind::Tracked(prep) => {
                 let p = col_shape(&primitive, kernel, stride, padding);
                 let out = Flex::im2col(primitive, kernel, stride, padding);
-                prep.finish(Arc::new(p), out)
+                prep.finish(p, out)
             }
             OpsKind::UnTracked(prep) => {
                 prep.finish(Flex::im2col(primitive, kernel, stride, padding))
