@@ -241,6 +241,37 @@ impl Watchdog {
     /// Keeps the events of `events` that are in order and not ahead of the clock (flagging the
     /// rest); the kept ones move the clock and the stream's last stamp.
     pub fn filter_events(&mut self, events: &mut Vec<Event>) {
+        if self.accepts_all(events) {
+            if let (Some(first), Some(last)) = (events.first(), events.last()) {
+                self.last[Stream::Events as usize] = Some(last.t_us);
+                self.advance(first.t_us);
+                self.advance(last.t_us);
+            }
+            return;
+        }
+        self.filter_events_one_by_one(events);
+    }
+
+    /// Whether [`Watchdog::filter_events`] would keep every event of `events`: in order, none
+    /// before the stream's last stamp, the first within the lead of the clock and each within
+    /// the lead of the one before it, which the clock has reached by then. A DVS packet almost
+    /// always is, and then no event needs a verdict of its own.
+    fn accepts_all(&self, events: &[Event]) -> bool {
+        let Some(first) = events.first() else {
+            return true;
+        };
+        let lead = self.lead_us;
+        self.last[Stream::Events as usize].is_none_or(|l| first.t_us >= l)
+            && self
+                .now_us
+                .is_none_or(|n| first.t_us.saturating_sub(n) <= lead)
+            && events
+                .windows(2)
+                .all(|w| w[1].t_us >= w[0].t_us && w[1].t_us.saturating_sub(w[0].t_us) <= lead)
+    }
+
+    /// [`Watchdog::filter_events`], a verdict per event.
+    fn filter_events_one_by_one(&mut self, events: &mut Vec<Event>) {
         let mut back = 0usize;
         let mut ahead = 0usize;
         events.retain(|e| match self.verdict(Stream::Events, e.t_us) {
@@ -371,6 +402,56 @@ mod tests {
         assert_eq!(w.now_us(), Some(1_000_200));
         assert!(w.take_faults().is_empty());
         assert_eq!(w.check(Stream::Frames, 1_010_000), Verdict::Accept);
+    }
+
+    #[test]
+    fn a_packet_kept_whole_leaves_the_state_of_one_verdict_per_event() {
+        // Packets in order, with steps up to the 50 ms lead, and packets with one event
+        // backwards, one past the lead, one ahead of the clock; with and without ticks, from a
+        // clock that has not started. Both paths keep the same events and leave the same state.
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move |m: i64| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 33) as i64 % m
+        };
+        // Packets the fast path refused, took.
+        let mut paths = [0; 2];
+        for ticked in [false, true] {
+            let mut w = Watchdog::new(&HealthConfig::default());
+            if ticked {
+                w.tick(0);
+            }
+            let mut t = 0i64;
+            for k in 0..400 {
+                let mut e: Vec<Event> = (0..next(20))
+                    .map(|_| {
+                        t += next(3_000);
+                        ev(t)
+                    })
+                    .collect();
+                match (k % 8, e.len()) {
+                    (1, n) if n > 2 => e[n / 2].t_us -= 5_000,
+                    (3, n) if n > 2 => e[n / 2].t_us += 50_001,
+                    (5, n) if n > 0 => e[0].t_us += 200_000,
+                    (6, n) if n > 0 => e[n - 1].t_us = e[0].t_us + 50_000,
+                    _ => {}
+                }
+                paths[w.accepts_all(&e) as usize] += 1;
+                let (mut fast, mut slow) = (w.clone(), w.clone());
+                let (mut kept, mut one_by_one) = (e.clone(), e.clone());
+                fast.filter_events(&mut kept);
+                slow.filter_events_one_by_one(&mut one_by_one);
+                assert_eq!(kept, one_by_one, "packet {k}");
+                assert_eq!(format!("{fast:?}"), format!("{slow:?}"), "packet {k}");
+                w = fast;
+                if ticked && k % 4 == 0 {
+                    w.tick(t);
+                }
+            }
+        }
+        assert!(paths.iter().all(|&n| n > 100), "{paths:?}");
     }
 
     #[test]
