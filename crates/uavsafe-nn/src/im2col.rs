@@ -17,7 +17,7 @@ use burn::backend::{Autodiff, Backend, Flex, backend_extension};
 use burn::tensor::{DType, Device, Tensor};
 use rayon::prelude::*;
 
-use crate::flex_tensor::{tensor, values};
+use crate::flex_tensor::{tensor, unary_backward, values};
 
 /// Sizes of one im2col call: input `[n, c, h, w]`, a `kh × kw` kernel at `stride`, zero
 /// padding `[top, left, bottom, right]`, output `ho × wo`.
@@ -204,12 +204,9 @@ impl Backward<Flex, 1> for Im2colNode {
         grads: &mut Gradients,
         _checkpointer: &mut Checkpointer,
     ) {
-        let grad = values(&grads.consume::<Flex>(&ops.node));
-        let p = ops.state;
-        if let [Some(node)] = ops.parents {
-            let dx = backward(&p, grad.storage::<f32>());
-            grads.register::<Flex>(node.id, tensor(dx, [p.n, p.c, p.h, p.w]));
-        }
+        unary_backward(ops, grads, |p, grad| {
+            tensor(backward(p, grad), [p.n, p.c, p.h, p.w])
+        });
     }
 }
 

@@ -22,7 +22,7 @@ use burn::nn::pool::MaxPool2d;
 use burn::tensor::{DType, Device, Tensor};
 use rayon::prelude::*;
 
-use crate::flex_tensor::{tensor, values};
+use crate::flex_tensor::{tensor, unary_backward, values};
 
 /// Output length of a window of `k` at stride `s` over `l` values without padding; in ceil mode a
 /// last partial window counts unless it would start past the input (torch's rule). `None` when
@@ -324,12 +324,9 @@ impl Backward<Flex, 1> for MaxPoolNode {
         grads: &mut Gradients,
         _checkpointer: &mut Checkpointer,
     ) {
-        let grad = values(&grads.consume::<Flex>(&ops.node));
-        let (arg, p, dims) = ops.state;
-        if let [Some(node)] = ops.parents {
-            let dx = backward(&p, &arg, grad.storage::<f32>());
-            grads.register::<Flex>(node.id, tensor(dx, dims));
-        }
+        unary_backward(ops, grads, |(arg, p, dims), grad| {
+            tensor(backward(p, arg, grad), *dims)
+        });
     }
 }
 
