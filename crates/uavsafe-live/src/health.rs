@@ -40,7 +40,7 @@
 use serde::Serialize;
 use uavsafe_data::recording::ALTIMETER_MAX_GAP_US;
 use uavsafe_data::tables::AltitudeSample;
-use uavsafe_sensors::{Event, Frame};
+use uavsafe_sensors::{Event, Frame, PixelFormat};
 
 /// A sensor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
@@ -493,15 +493,11 @@ impl HealthMonitor {
         let c = frame.format.channels().max(1);
         let n = px.len() / c;
         // Only a frame with a byte at 255 can have a saturated pixel.
-        let saturated = match c {
+        let saturated = match frame.format {
             _ if max < 255 => 0,
-            1 => saturated_pixels::<1>(px),
-            3 => saturated_pixels::<3>(px),
-            4 => saturated_pixels::<4>(px),
-            _ => px
-                .chunks_exact(c)
-                .filter(|p| p.iter().all(|&v| v == 255))
-                .count(),
+            PixelFormat::Gray => saturated_pixels::<1>(px),
+            PixelFormat::Bgr => saturated_pixels::<3>(px),
+            PixelFormat::Bgra => saturated_pixels::<4>(px),
         };
         let mut fault = |kind, reason: String| {
             r.faults.push(Fault {

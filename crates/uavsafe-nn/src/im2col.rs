@@ -177,6 +177,19 @@ fn col_shape(x: &FlexTensor, kernel: [usize; 2], stride: [usize; 2], pad: [usize
         .unwrap_or_else(|| panic!("im2col: input {d:?} smaller than the kernel {kernel:?}"))
 }
 
+/// The column matrix of `x` by [`forward`], with its shape.
+fn run(
+    x: &FlexTensor,
+    kernel: [usize; 2],
+    stride: [usize; 2],
+    pad: [usize; 4],
+) -> (FlexTensor, ColShape) {
+    let x = values(x);
+    let p = col_shape(&x, kernel, stride, pad);
+    let out = forward(&p, x.storage::<f32>());
+    (tensor(out, [p.n, p.rows(), p.ho * p.wo]), p)
+}
+
 impl Im2colBackend for Flex {
     fn im2col(
         x: FlexTensor,
@@ -184,10 +197,7 @@ impl Im2colBackend for Flex {
         stride: [usize; 2],
         padding: [usize; 4],
     ) -> FlexTensor {
-        let x = values(&x);
-        let p = col_shape(&x, kernel, stride, padding);
-        let out = forward(&p, x.storage::<f32>());
-        tensor(out, [p.n, p.rows(), p.ho * p.wo])
+        run(&x, kernel, stride, padding).0
     }
 }
 
@@ -224,8 +234,7 @@ impl<C: CheckpointStrategy> Im2colBackend for Autodiff<Flex, C> {
             .stateful()
         {
             OpsKind::Tracked(prep) => {
-                let p = col_shape(&primitive, kernel, stride, padding);
-                let out = Flex::im2col(primitive, kernel, stride, padding);
+                let (out, p) = run(&primitive, kernel, stride, padding);
                 prep.finish(p, out)
             }
             OpsKind::UnTracked(prep) => {
